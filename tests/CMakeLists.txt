@@ -1,0 +1,49 @@
+# One executable per component: every tests/<component>_test.cpp becomes the
+# CTest test <component>. Files ending in _cvode_test.cpp need SUNDIALS and are
+# skipped (with a message) where it is missing.
+file(GLOB COTRACK_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(source IN LISTS COTRACK_TEST_SOURCES)
+  get_filename_component(name ${source} NAME_WE)
+  string(REGEX REPLACE "_test$" "" component ${name})
+  if(name MATCHES "_cvode_test$")
+    if(NOT TARGET cotrack::sundials)
+      message(STATUS "cotrack: skipping ${name} (needs SUNDIALS)")
+      continue()
+    endif()
+    cotrack_add_executable(${name} ${source} SUNDIALS)
+  else()
+    cotrack_add_executable(${name} ${source})
+  endif()
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  add_test(NAME ${component} COMMAND ${name})
+  set_tests_properties(${component} PROPERTIES TIMEOUT 900)
+endforeach()
+
+# Compile-fail tests: each tests/compile_fail/<case>.cpp must NOT compile, and
+# the compiler's message must contain the text on its first line after "// expect: ".
+file(GLOB COTRACK_FAIL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/*.cpp)
+foreach(source IN LISTS COTRACK_FAIL_SOURCES)
+  get_filename_component(name ${source} NAME_WE)
+  file(STRINGS ${source} expect_line REGEX "^// expect: " LIMIT_COUNT 1)
+  string(REGEX REPLACE "^// expect: " "" expected "${expect_line}")
+  add_executable(compile_fail_${name} EXCLUDE_FROM_ALL ${source})
+  target_link_libraries(compile_fail_${name} PRIVATE cotrack::cotrack)
+  add_test(NAME compile_fail_${name}
+    COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target compile_fail_${name})
+  set_tests_properties(compile_fail_${name} PROPERTIES
+    WILL_FAIL FALSE PASS_REGULAR_EXPRESSION "${expected}" TIMEOUT 300)
+endforeach()
+
+# The package promise: install into a temporary prefix, then configure, build
+# and run a consumer project that only knows find_package(cotrack).
+if(COTRACK_INSTALL)
+  set(prefix ${CMAKE_BINARY_DIR}/install-test/prefix)
+  set(consumer_build ${CMAKE_BINARY_DIR}/install-test/consumer)
+  add_test(NAME install_consumer
+    COMMAND ${CMAKE_COMMAND}
+      -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DBINARY_DIR=${CMAKE_BINARY_DIR}
+      -DPREFIX=${prefix} -DCONSUMER_SOURCE=${CMAKE_CURRENT_SOURCE_DIR}/install_consumer
+      -DCONSUMER_BUILD=${consumer_build}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer/run.cmake)
+  set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
+endif()
