@@ -1,0 +1,163 @@
+#pragma once
+// Fixed-step classical Runge-Kutta (RK4) for any DynamicModel, with the exact
+// derivatives of the discrete map for multiple-shooting linearisation.
+//
+// One step of size h from x with the input u held:
+//   k1 = f(x, u),            k2 = f(x + h/2 k1, u),
+//   k3 = f(x + h/2 k2, u),   k4 = f(x + h k3, u),
+//   x⁺ = x + h/6 (k1 + 2 k2 + 2 k3 + k4).
+// The sensitivities are the derivatives of this map (internal differentiation),
+// not of the continuous flow: with D_i = ∂k_i/∂(x, u) and [A_i B_i] the model's
+// Jacobians at stage i,
+//   D1 = [A1 B1],  D_i = [A_i B_i] + c_i h A_i D_{i-1}  (c = ½, ½, 1),
+//   ∂x⁺/∂(x, u) = [I 0] + h/6 (D1 + 2 D2 + 2 D3 + D4).
+// An NMPC built on them sees the gradient of exactly the prediction it uses.
+// Substeps chain by the product rule.
+//
+// Quaternions (a decision): RK4 is generic and does not renormalise, so the
+// map stays smooth and its sensitivities exact. For q̇ = ½ q ⊗ [0; ω] with ω
+// constant the norm shrinks by (h|ω|/2)⁶/144 per step (2.5e-8 over a 1 s
+// horizon at 50 ms steps for |ω| = 3 rad/s); with ω changing fast (a tumbling
+// asymmetric body, ω̇ ≈ 20 rad/s²) it is about 1e-6. Both are measured in
+// tests/rk4_test.cpp, the quadrotor's in tests/rk4_cvode_test.cpp. Simulators
+// that integrate for a long time renormalise the quaternion after each step.
+//
+// Neither step allocates on the heap; sensitivities are computed only when
+// asked for (the overload with output arguments).
+
+#include <stdexcept>
+#include <utility>
+
+#include "cotrack/math/dual.hpp"
+#include "cotrack/model/concepts.hpp"
+
+namespace cotrack {
+
+/// Fixed-step RK4 integrator holding the model by value; `substeps` RK4 steps
+/// of dt/substeps make one call to step().
+template <DynamicModel M>
+class Rk4 {
+ public:
+  static constexpr int nx = M::nx;
+  static constexpr int nu = M::nu;
+  using State = Vec<double, nx>;
+  using Input = Vec<double, nu>;
+  using StateJacobian = Mat<double, nx, nx>;
+  using InputJacobian = Mat<double, nx, nu>;
+
+  /// Throws std::invalid_argument if substeps < 1 (setup-time validation).
+  explicit Rk4(M model_in, int substeps = 1) : model(std::move(model_in)), substeps_(substeps) {
+    if (substeps < 1) throw std::invalid_argument("cotrack::Rk4: substeps must be >= 1");
+  }
+
+  /// The integrated model; its parameters may be changed between steps.
+  M model;
+
+  /// Number of RK4 steps per call.
+  int substeps() const { return substeps_; }
+
+  /// x(t + dt) ≈ RK4 map of x with u held over dt. No validation (hot path):
+  /// non-finite inputs give non-finite outputs.
+  State step(const State& x, const Input& u, double dt) const { return step_generic<double>(x, u, dt); }
+
+  /// As above, also writing the exact Jacobians of the discrete map,
+  /// dx_dx = ∂x⁺/∂x and dx_du = ∂x⁺/∂u. Uses model.linearize when the model is
+  /// AnalyticallyLinearizable, forward-mode Dual AD of model.dynamics otherwise.
+  State step(const State& x, const Input& u, double dt, StateJacobian& dx_dx, InputJacobian& dx_du) const {
+    const double h = dt / substeps_;
+    State xk = x;
+    Sensitivity local;
+    Sensitivity total;
+    for (int s = 0; s < substeps_; ++s) {
+      xk = substep_with_sensitivity(xk, u, h, local);
+      if (s == 0) {
+        total = local;
+      } else {
+        // ∂x_{s+1}/∂(x0, u) = ∂x_{s+1}/∂x_s · ∂x_s/∂(x0, u) + [0 ∂x_{s+1}/∂u].
+        Sensitivity chained;
+        chained.noalias() = local.template leftCols<nx>() * total;
+        chained.template rightCols<nu>() += local.template rightCols<nu>();
+        total = chained;
+      }
+    }
+    dx_dx = total.template leftCols<nx>();
+    dx_du = total.template rightCols<nu>();
+    return xk;
+  }
+
+  /// The RK4 map on any scalar S (e.g. a Dual, to differentiate through the
+  /// integrator with respect to something else, such as model parameters).
+  template <class S>
+  Vec<S, nx> step_generic(const Vec<S, nx>& x, const Vec<S, nu>& u, double dt) const {
+    const double h = dt / substeps_;
+    Vec<S, nx> xk = x;
+    for (int s = 0; s < substeps_; ++s) {
+      const Vec<S, nx> k1 = model.template dynamics<S>(xk, u);
+      const Vec<S, nx> k2 = model.template dynamics<S>((xk + (0.5 * h) * k1).eval(), u);
+      const Vec<S, nx> k3 = model.template dynamics<S>((xk + (0.5 * h) * k2).eval(), u);
+      const Vec<S, nx> k4 = model.template dynamics<S>((xk + h * k3).eval(), u);
+      xk += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    return xk;
+  }
+
+  /// Value and Jacobians of ẋ = f(x, u) at one point, analytic if available.
+  Linearization<nx, nu> linearize(const State& x, const Input& u) const {
+    if constexpr (AnalyticallyLinearizable<M>) {
+      return model.linearize(x, u);
+    } else {
+      using D = Dual<double, nx + nu>;
+      Vec<D, nx> xd;
+      Vec<D, nu> ud;
+      for (int i = 0; i < nx; ++i) xd(i) = D::variable(x(i), i);
+      for (int i = 0; i < nu; ++i) ud(i) = D::variable(u(i), nx + i);
+      const Vec<D, nx> fd = model.template dynamics<D>(xd, ud);
+      Linearization<nx, nu> lin;
+      for (int r = 0; r < nx; ++r) {
+        lin.f(r) = fd(r).a;
+        lin.A.row(r) = fd(r).d.template head<nx>().transpose();
+        lin.B.row(r) = fd(r).d.template tail<nu>().transpose();
+      }
+      return lin;
+    }
+  }
+
+ private:
+  // ∂(·)/∂[x; u], nx x (nx + nu).
+  using Sensitivity = Mat<double, nx, nx + nu>;
+
+  // One RK4 step of size h; `J` receives ∂x⁺/∂[x; u].
+  State substep_with_sensitivity(const State& x, const Input& u, double h, Sensitivity& J) const {
+    Sensitivity D_prev, D, sum;
+    State k_sum;
+
+    // Stage i at x + c h k_{i-1}: D_i = [A_i B_i] + c h A_i D_{i-1}.
+    auto stage = [&](const State& xs, double ch, bool first, double weight) {
+      const Linearization<nx, nu> lin = linearize(xs, u);
+      D.template leftCols<nx>() = lin.A;
+      D.template rightCols<nu>() = lin.B;
+      if (!first) D.noalias() += (ch * lin.A) * D_prev;
+      if (first) {
+        sum = D;
+        k_sum = lin.f;
+      } else {
+        sum += weight * D;
+        k_sum += weight * lin.f;
+      }
+      D_prev = D;
+      return lin.f;
+    };
+    const State k1 = stage(x, 0.0, true, 1.0);
+    const State k2 = stage(x + (0.5 * h) * k1, 0.5 * h, false, 2.0);
+    const State k3 = stage(x + (0.5 * h) * k2, 0.5 * h, false, 2.0);
+    stage(x + h * k3, h, false, 1.0);
+
+    J = (h / 6.0) * sum;
+    J.template leftCols<nx>().diagonal().array() += 1.0;
+    return x + (h / 6.0) * k_sum;
+  }
+
+  int substeps_;
+};
+
+}  // namespace cotrack
