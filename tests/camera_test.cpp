@@ -1,0 +1,343 @@
+// Specification of model/camera.hpp: the covariance R = f_xy I + (f_z - f_xy) r rᵀ
+// (eigen-structure, closed-form inverse, distance law, thesis table 6.2
+// calibration), the smooth visibility (≈1 on the axis, ½ on the FOV cone, ≈0
+// beyond, monotone), the hard in-view test, fusion of orthogonal versus parallel
+// rays, exact derivatives against central differences, and degenerate input
+// (camera at the target, NaN pose, zero quaternion) that never yields NaN.
+#include <cotrack/math/dual.hpp>
+#include <cotrack/math/quaternion.hpp>
+#include <cotrack/model/camera.hpp>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <string>
+
+#include "alloc_counter.hpp"
+#include "check.hpp"
+#include "derivative_check.hpp"
+
+using namespace cotrack;
+using V3 = Vec3<double>;
+using V4 = Vec4<double>;
+using M3 = Mat3<double>;
+using D10 = Dual<double, 10>;
+
+template Mat3<double> Camera::information<double>(const V3&, const V4&, const V3&, CameraGeometry*) const;
+template Mat3<D10> Camera::information<D10>(const Vec3<D10>&, const Vec4<D10>&, const Vec3<D10>&,
+                                            CameraGeometry*) const;
+template D10 Camera::visibility<D10>(const Vec3<D10>&, const Vec4<D10>&, const Vec3<D10>&) const;
+template Mat3<D10> Camera::covariance<D10>(const Vec3<D10>&, const Vec3<D10>&) const;
+template Mat3<D10> Camera::inverse_covariance<D10>(const Vec3<D10>&, const Vec3<D10>&) const;
+template Vec3<float> Camera::center<float>(const Vec3<float>&, const Vec4<float>&) const;
+
+namespace {
+constexpr double kDeg = std::numbers::pi / 180;
+
+V3 random_unit(std::mt19937& rng) {
+  std::normal_distribution<double> n(0, 1);
+  V3 r(n(rng), n(rng), n(rng));
+  return r / r.norm();
+}
+
+// Target at distance d, angle theta from the straight-down ray of a level body at p.
+V3 target_at_angle(const V3& p, double theta, double d = 1.5) {
+  return p + d * V3(std::sin(theta), 0, -std::cos(theta));
+}
+
+bool finite(const M3& m) { return m.allFinite(); }
+}  // namespace
+
+int main() {
+  const Camera cam;
+  CHECK(cam.validate() == CameraStatus::ok);
+  CHECK_NEAR(cam.f_z / cam.f_xy, 100.0, 1e-12);
+  const V4 level = quat_identity<double>();
+
+  // Table 6.2, static test A: level camera 1 m above the target, tr R ≈ 2.80e-3 m².
+  {
+    const M3 R = cam.covariance<double>(V3(0, 0, 1), V3::Zero());
+    CHECK_NEAR(R.trace(), 2.80e-3, 1e-5);
+    CHECK_NEAR(R(2, 2), cam.f_z, 1e-18);
+    CHECK_NEAR(R(0, 0), cam.f_xy, 1e-18);
+  }
+
+  // R symmetric positive definite, eigenvalues (f_xy, f_xy, f_z) s(d), r the f_z
+  // eigenvector, R R⁻¹ = I, with and without distance growth.
+  {
+    std::mt19937 rng(1);
+    std::uniform_real_distribution<double> dist(0.3, 4);
+    for (double growth : {0.0, 0.7}) {
+      Camera c;
+      c.variance_growth = growth;
+      for (int k = 0; k < 20; ++k) {
+        const V3 r = random_unit(rng);
+        const double d = dist(rng);
+        const V3 cc(0.1 * k, -0.2, 1.0);
+        const V3 t = cc + d * r;
+        const M3 R = c.covariance<double>(cc, t);
+        const M3 Ri = c.inverse_covariance<double>(cc, t);
+        const double s = (1 + growth * d * d) / (1 + growth);
+        CHECK_MATRIX_NEAR(R, R.transpose(), 0.0);
+        const Eigen::SelfAdjointEigenSolver<M3> eig(R);
+        CHECK_NEAR(eig.eigenvalues()(0), s * c.f_xy, 1e-15);
+        CHECK_NEAR(eig.eigenvalues()(1), s * c.f_xy, 1e-15);
+        CHECK_NEAR(eig.eigenvalues()(2), s * c.f_z, 1e-15);
+        CHECK_MATRIX_NEAR(R * r, s * c.f_z * r, 1e-15);
+        CHECK_MATRIX_NEAR(R * Ri, M3::Identity(), 1e-11);
+        CHECK_MATRIX_NEAR(Ri, R.inverse(), 1e-9 * Ri.norm());
+      }
+    }
+  }
+
+  // Distance law: s(d_ref) = 1; s(2 d_ref) = (1 + 4k)/(1 + k); large k → d².
+  // (Table 6.2 B/A, 5.62e-3 / 2.80e-3 = 2.007 at d² = 2, matches the d² limit.)
+  {
+    Camera c;
+    c.variance_growth = 2;
+    const M3 R1 = c.covariance<double>(V3(0, 0, 1), V3::Zero());
+    CHECK_MATRIX_NEAR(R1, cam.covariance<double>(V3(0, 0, 1), V3::Zero()), 1e-18);
+    const M3 R2 = c.covariance<double>(V3(0, 0, 2), V3::Zero());
+    CHECK_NEAR(R2.trace() / R1.trace(), 3.0, 1e-12);
+    c.variance_growth = 1e9;
+    const double ratio = c.covariance<double>(V3(1, 0, 1), V3::Zero()).trace() / R1.trace();
+    CHECK_NEAR(ratio, 2.0, 1e-8);
+  }
+
+  // Visibility of a level, downward camera: ≈1 on the axis, ½ on the cone,
+  // ≈0 beyond, monotone in between, within [0, 1]; in_view agrees with v ≥ ½.
+  {
+    const V3 p(0.3, -0.2, 1.5);
+    CHECK(cam.visibility<double>(p, level, target_at_angle(p, 0)) > 0.99999);
+    CHECK_NEAR(cam.visibility<double>(p, level, target_at_angle(p, cam.fov_half_angle)), 0.5, 1e-12);
+    CHECK(cam.visibility<double>(p, level, target_at_angle(p, cam.fov_half_angle + 10 * kDeg)) < 0.005);
+    CHECK(cam.visibility<double>(p, level, target_at_angle(p, 90 * kDeg)) < 1e-10);
+    double previous = 1.0;
+    bool monotone = true, bounded = true, consistent = true;
+    for (int deg = 0; deg <= 180; ++deg) {
+      const double theta = deg * kDeg;
+      const V3 t = target_at_angle(p, theta, 0.5 + deg * 0.01);
+      const double v = cam.visibility<double>(p, level, t);
+      monotone = monotone && v <= previous;
+      bounded = bounded && v >= 0 && v <= 1;
+      if (std::abs(theta - cam.fov_half_angle) > 1e-9) consistent = consistent && (cam.in_view(p, level, t) == (v > 0.5));
+      previous = v;
+    }
+    CHECK(monotone);
+    CHECK(bounded);
+    CHECK(consistent);
+  }
+
+  // Hard FOV: straight below a level downward camera is in view; behind (above) is not.
+  {
+    const V3 p(1, 2, 3);
+    CHECK(cam.in_view(p, level, V3(1, 2, 0)));
+    CHECK(!cam.in_view(p, level, V3(1, 2, 5)));
+    CHECK(cam.check(p, level, V3(1, 2, 0)) == CameraGeometry::ok);
+    // Rolling by 45° about body x moves the cone: a target 45° to the +y side
+    // comes to the centre; rolling the other way puts it 90° off the axis.
+    const V4 rolled = quat_exp<double>(V3(45 * kDeg, 0, 0));
+    const V3 side = p + V3(0, 3, -3);
+    CHECK(cam.in_view(p, level, side));
+    CHECK(!cam.in_view(p, quat_exp<double>(V3(-45 * kDeg, 0, 0)), side));
+    CHECK(cam.visibility<double>(p, rolled, side) > 0.99999);
+  }
+
+  // Fusion: Σ v_i R_i⁻¹ of two orthogonal rays (agents at ±45°) has a much smaller
+  // covariance trace than two parallel rays at the same angle.
+  {
+    const V3 t = V3::Zero();
+    const M3 L_orth = cam.information<double>(V3(1, 0, 1), level, t) + cam.information<double>(V3(-1, 0, 1), level, t);
+    const M3 L_par = cam.information<double>(V3(1, 0, 1), level, t) + cam.information<double>(V3(2, 0, 2), level, t);
+    const double tr_orth = L_orth.inverse().trace(), tr_par = L_par.inverse().trace();
+    CHECK(tr_orth < tr_par / 10);
+    // Closed-form cross-check with v = 1: orthogonal gives f_xy f_z / (f_xy + f_z) twice plus f_xy / 2.
+    const M3 G_orth = cam.inverse_covariance<double>(V3(1, 0, 1), t) + cam.inverse_covariance<double>(V3(-1, 0, 1), t);
+    const double fx = cam.f_xy, fz = cam.f_z;
+    CHECK_NEAR(G_orth.inverse().trace(), 2 * fx * fz / (fx + fz) + fx / 2, 1e-15);
+  }
+
+  // Camera centre with an offset, and a forward-looking mounting.
+  {
+    Camera fwd;
+    fwd.offset = V3(0.1, 0, -0.05);
+    fwd.mounting << 0, 0, 1,
+                   -1, 0, 0,
+                    0, -1, 0;  // camera z = body x
+    CHECK(fwd.validate() == CameraStatus::ok);
+    const V4 q = quat_exp<double>(V3(0.1, -0.2, 0.8));
+    const V3 p(1, 2, 3);
+    CHECK_MATRIX_NEAR(fwd.center<double>(p, q), p + quat_to_rotation<double>(q) * fwd.offset, 1e-15);
+    const V3 ahead = fwd.center<double>(p, q) + 2.0 * (quat_to_rotation<double>(q) * V3(1, 0, 0));
+    CHECK(fwd.visibility<double>(p, q, ahead) > 0.99999);
+    CHECK(fwd.in_view(p, q, ahead));
+    const V3 below = fwd.center<double>(p, q) - 2.0 * (quat_to_rotation<double>(q) * V3(0, 0, 1));
+    CHECK(!fwd.in_view(p, q, below));
+  }
+
+  // Exact derivatives: Dual information, visibility and covariance against central
+  // differences at random poses (scaled by f_xy so entries are O(1)).
+  {
+    Camera c;
+    c.variance_growth = 0.5;
+    c.offset = V3(0.05, -0.02, -0.1);
+    c.mounting = quat_to_rotation<double>(quat_exp<double>(V3(0.2, -0.1, 0.3))) * Camera::downward();
+    std::mt19937 rng(9);
+    std::uniform_real_distribution<double> u(-1, 1);
+    double worst_info = 0, worst_vis = 0, worst_cov = 0;
+    for (int k = 0; k < 30; ++k) {
+      Vec<double, 10> z;
+      z << 0.8 * u(rng), 0.8 * u(rng), 1.2 + 0.3 * u(rng), quat_exp<double>(V3(0.4 * u(rng), 0.4 * u(rng), u(rng))),
+          0.2 * u(rng), 0.2 * u(rng), 0.1 * u(rng);
+      auto info = [&](const auto& zz) {
+        using S = typename std::decay_t<decltype(zz)>::Scalar;
+        const Mat3<S> I = c.information<S>(zz.template head<3>(), zz.template segment<4>(3), zz.template tail<3>());
+        return Vec<S, 9>(Eigen::Map<const Vec<S, 9>>(I.data()) * S(c.f_xy));
+      };
+      auto vis = [&](const auto& zz) {
+        using S = typename std::decay_t<decltype(zz)>::Scalar;
+        return Vec<S, 1>(c.visibility<S>(zz.template head<3>(), zz.template segment<4>(3), zz.template tail<3>()));
+      };
+      auto cov = [&](const auto& zz) {
+        using S = typename std::decay_t<decltype(zz)>::Scalar;
+        const Mat3<S> R = c.covariance<S>(zz.template head<3>(), zz.template tail<3>());
+        return Vec<S, 9>(Eigen::Map<const Vec<S, 9>>(R.data()) * S(1 / c.f_xy));
+      };
+      Vec<D10, 10> zd;
+      for (int i = 0; i < 10; ++i) zd(i) = D10::variable(z(i), i);
+      const Vec<D10, 9> yi = info(zd);
+      const Vec<D10, 1> yv = vis(zd);
+      const Vec<D10, 9> yc = cov(zd);
+      Mat<double, 9, 10> Ji, Jc;
+      Mat<double, 1, 10> Jv;
+      for (int r = 0; r < 9; ++r) {
+        Ji.row(r) = yi(r).d.transpose();
+        Jc.row(r) = yc(r).d.transpose();
+      }
+      Jv.row(0) = yv(0).d.transpose();
+      auto info_d = [&](const Vec<double, 10>& zz) { return info(zz); };
+      auto vis_d = [&](const Vec<double, 10>& zz) { return vis(zz); };
+      auto cov_d = [&](const Vec<double, 10>& zz) { return cov(zz); };
+      worst_info = std::max(worst_info, cotrack_test::max_fd_error(info_d, z, Ji));
+      worst_vis = std::max(worst_vis, cotrack_test::max_fd_error(vis_d, z, Jv));
+      worst_cov = std::max(worst_cov, cotrack_test::max_fd_error(cov_d, z, Jc));
+      Vec<double, 9> values;
+      for (int r = 0; r < 9; ++r) values(r) = yi(r).a;
+      CHECK_MATRIX_NEAR(values, info_d(z), 1e-12);
+
+      // Closed-form derivatives agree with the Dual ones (both scaled by f_xy).
+      const InformationDerivatives id = c.information_derivatives(z.head<3>(), z.segment<4>(3), z.tail<3>());
+      CHECK(id.status == CameraGeometry::ok);
+      const Mat3<double> value_scaled = id.value * c.f_xy;
+      const Vec<double, 9> value_vec = Eigen::Map<const Vec<double, 9>>(value_scaled.data());
+      CHECK_MATRIX_NEAR(value_vec, values, 1e-12);
+      double worst_closed = 0;
+      for (int k = 0; k < 10; ++k) {
+        const Mat3<double> dk = id.d[static_cast<std::size_t>(k)] * c.f_xy;
+        const Vec<double, 9> col = Eigen::Map<const Vec<double, 9>>(dk.data());
+        worst_closed = std::max(worst_closed, (col - Ji.col(k)).cwiseAbs().maxCoeff() / std::max(1.0, Ji.col(k).cwiseAbs().maxCoeff()));
+      }
+      CHECK(worst_closed < 1e-12);
+    }
+    CHECK(worst_info < 1e-6);
+    CHECK(worst_vis < 1e-6);
+    CHECK(worst_cov < 1e-6);
+    std::printf("camera derivatives: worst FD error info %.1e, visibility %.1e, covariance %.1e\n", worst_info,
+                worst_vis, worst_cov);
+  }
+
+  // Bad input: reported by check() and the status out-parameter; no NaN escapes.
+  {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const V3 p(0, 0, 1);
+    CameraGeometry g = CameraGeometry::ok;
+
+    // Camera centre at the target.
+    CHECK(cam.check(p, level, p) == CameraGeometry::camera_at_target);
+    const M3 I0 = cam.information<double>(p, level, p, &g);
+    CHECK(g == CameraGeometry::camera_at_target);
+    CHECK_MATRIX_NEAR(I0, M3::Zero(), 0.0);
+    CHECK_MATRIX_NEAR(cam.covariance<double>(p, p), cam.f_z * M3::Identity(), 0.0);
+    CHECK_MATRIX_NEAR(cam.inverse_covariance<double>(p, p), M3::Identity() / cam.f_z, 0.0);
+    CHECK(cam.visibility<double>(p, level, p) == 0.0);
+    CHECK(!cam.in_view(p, level, p));
+
+    // NaN position, NaN attitude, infinite target.
+    CHECK(cam.check(V3(nan, 0, 1), level, V3::Zero()) == CameraGeometry::non_finite_input);
+    CHECK(cam.check(p, V4(nan, 0, 0, 0), V3::Zero()) == CameraGeometry::non_finite_input);
+    CHECK(cam.check(p, level, V3(0, std::numeric_limits<double>::infinity(), 0)) == CameraGeometry::non_finite_input);
+    const M3 In = cam.information<double>(p, V4(nan, 0, 0, 0), V3::Zero(), &g);
+    CHECK(g == CameraGeometry::non_finite_input);
+    CHECK(finite(In) && In.isZero(0.0));
+    CHECK(cam.visibility<double>(V3(nan, 0, 1), level, V3::Zero()) == 0.0);
+    CHECK(finite(cam.covariance<double>(V3(nan, 0, 1), V3::Zero())));
+    CHECK(!cam.in_view(V3(nan, 0, 1), level, V3::Zero()));
+
+    const InformationDerivatives id = cam.information_derivatives(p, level, p);
+    CHECK(id.status == CameraGeometry::camera_at_target);
+    CHECK(id.value.isZero(0.0) && id.d[4].isZero(0.0));
+    CHECK(cam.information_derivatives(p, V4(nan, 0, 0, 0), V3::Zero()).status == CameraGeometry::non_finite_input);
+
+    // Zero quaternion.
+    CHECK(cam.check(p, V4::Zero(), V3::Zero()) == CameraGeometry::degenerate_attitude);
+    CHECK(cam.information<double>(p, V4::Zero(), V3::Zero()).isZero(0.0));
+
+    // Dual evaluation at the target: zero value and zero derivatives.
+    Vec3<D10> pd, td;
+    Vec4<D10> qd;
+    for (int i = 0; i < 3; ++i) pd(i) = D10::variable(p(i), i);
+    for (int i = 0; i < 4; ++i) qd(i) = D10::variable(level(i), 3 + i);
+    for (int i = 0; i < 3; ++i) td(i) = D10::variable(p(i), 7 + i);
+    const Mat3<D10> Id = cam.information<D10>(pd, qd, td);
+    bool all_zero = true;
+    for (int i = 0; i < 9; ++i) all_zero = all_zero && Id(i).a == 0 && Id(i).d.isZero(0.0);
+    CHECK(all_zero);
+    CHECK(std::string(to_string(CameraGeometry::camera_at_target)).find("target") != std::string::npos);
+  }
+
+  // Settings validation.
+  {
+    Camera c;
+    c.f_xy = 0;
+    CHECK(c.validate() == CameraStatus::invalid_variance);
+    c = Camera();
+    c.variance_growth = -1;
+    CHECK(c.validate() == CameraStatus::invalid_variance_growth);
+    c = Camera();
+    c.mounting = M3::Identity();
+    c.mounting(2, 2) = -1;  // a reflection
+    CHECK(c.validate() == CameraStatus::invalid_mounting);
+    c = Camera();
+    c.fov_half_angle = 0;
+    CHECK(c.validate() == CameraStatus::invalid_fov);
+    c = Camera();
+    c.fov_sharpness = std::numeric_limits<double>::quiet_NaN();
+    CHECK(c.validate() == CameraStatus::invalid_fov);
+    c = Camera();
+    c.min_distance = 0;
+    CHECK(c.validate() == CameraStatus::invalid_min_distance);
+    c = Camera();
+    c.reference_distance = -1;
+    CHECK(c.validate() == CameraStatus::invalid_reference_distance);
+  }
+
+  // No heap allocation when the NMPC evaluates information on Duals.
+  {
+    Vec3<D10> pd, td;
+    Vec4<D10> qd;
+    for (int i = 0; i < 3; ++i) pd(i) = D10::variable(0.3 * i, i);
+    for (int i = 0; i < 4; ++i) qd(i) = D10::variable(level(i), 3 + i);
+    for (int i = 0; i < 3; ++i) td(i) = D10::variable(-0.1 * i - 1.0, 7 + i);
+    cotrack_test::AllocationCounter count;
+    const Mat3<D10> Id = cam.information<D10>(pd, qd, td);
+    const M3 I = cam.information<double>(V3(0, 0.3, 0.6), level, V3(-1, -1.1, -1.2));
+    CHECK(count.allocations() == 0);
+    CHECK(std::isfinite(Id(0, 0).a) && I.allFinite());
+  }
+
+  return cotrack_test::report("camera");
+}
