@@ -1,0 +1,101 @@
+#pragma once
+// Structure-exploiting condensing of the tracking NMPC's multiple-shooting QP
+// into a dense QP in the input increments Δu (O(N²) in the horizon).
+//
+// Linearised dynamics per interval k (DESIGN.md; ocp/coupled_step.hpp):
+//   Δx_a,k+1 = A_a,k Δx_a,k + B_a,k Δu_a,k + d_a,k                     (each agent alone)
+//   Δp_k+1   = A_PP,k Δp_k + Σ_a (A_Pa,k Δx_a,k + B_Pa,k Δu_a,k) + d_P,k (the coupling)
+// so Δx_a,k depends on agent a's inputs only, through Γ_a(k, j) = ∂Δx_a,k/∂Δu_a,j,
+// and Δp_k on everyone's, through Γ_Pa(k, j). Per agent the cost is the
+// block-diagonal Gauss-Newton Hessian Q_a,k = J_aᵀ J_a of its reference
+// residuals, condensed with the backward recursion of Andersson (2013, "A
+// condensing algorithm for nonlinear MPC with a quadratic runtime in horizon
+// length"): W_k = Q_k Γ(k, j) + A_kᵀ W_k+1, H(i, j) = B_iᵀ W_i+1. The terms that
+// couple agents (perception, avoidance) are few residual rows per node and are
+// condensed as rows R_k = L_P Γ_P(k, ·) + Σ_a L_a Γ_a(k, ·), then H += Σ R_kᵀ R_k.
+// Cost per agent is O(N² nx_a² nu_a); coupling adds O(N² rows · n).
+
+#include <vector>
+
+#include "cotrack/math/types.hpp"
+
+namespace cotrack {
+
+/// Index of the block (k, j), 0 ≤ j < k ≤ N, in a packed lower-triangular array.
+constexpr int lower_block_index(int k, int j) { return k * (k - 1) / 2 + j; }
+
+/// Storage and algorithms of one agent's share of the condensing: agent state
+/// size NX, input size NU, packed covariance size NP, horizon N.
+template <int NX, int NU, int NP, int N>
+class AgentCondensing {
+ public:
+  using MatXU = Mat<double, NX, NU>;
+  using MatPU = Mat<double, NP, NU>;
+
+  AgentCondensing() : gamma_(N * (N + 1) / 2), gamma_p_(N * (N + 1) / 2) {}
+
+  /// Γ_a(k, j) for 0 ≤ j < k ≤ N (agent state sensitivity to its own input j).
+  const MatXU& gamma(int k, int j) const { return gamma_[lower_block_index(k, j)]; }
+  /// Γ_Pa(k, j): covariance sensitivity to this agent's input j.
+  const MatPU& gamma_p(int k, int j) const { return gamma_p_[lower_block_index(k, j)]; }
+
+  /// Forward recursions Γ(j+1, j) = B_j, Γ(k+1, j) = A_k Γ(k, j) and
+  /// Γ_P(j+1, j) = B_P,j, Γ_P(k+1, j) = A_PP,k Γ_P(k, j) + A_P,k Γ(k, j).
+  template <class ArrA, class ArrB, class ArrAP, class ArrBP, class ArrAPP>
+  void sensitivities(const ArrA& A, const ArrB& B, const ArrAP& A_P, const ArrBP& B_P, const ArrAPP& A_PP) {
+    for (int j = 0; j < N; ++j) {
+      gamma_[lower_block_index(j + 1, j)] = B[j];
+      gamma_p_[lower_block_index(j + 1, j)] = B_P[j];
+      for (int k = j + 1; k < N; ++k) {
+        const MatXU& G = gamma_[lower_block_index(k, j)];
+        MatPU& GP_next = gamma_p_[lower_block_index(k + 1, j)];
+        GP_next.noalias() = A_PP[k] * gamma_p_[lower_block_index(k, j)];
+        GP_next.noalias() += A_P[k] * G;
+        gamma_[lower_block_index(k + 1, j)].noalias() = A[k] * G;
+      }
+    }
+  }
+
+  /// Adds this agent's block-diagonal reference Hessian Σ_k Γ(k,i)ᵀ Q_k Γ(k,j) into
+  /// H (both triangles) at input columns j·nu_total + offset.
+  template <class ArrA, class ArrB, class ArrQ, class Hessian>
+  void add_hessian(const ArrA& A, const ArrB& B, const ArrQ& Q, int nu_total, int offset, Hessian& H) const {
+    Mat<double, NX, NU> W, W_next;
+    for (int j = 0; j < N; ++j) {
+      // W_N = Q_N Γ(N, j); walk back to W_{j+1}, emitting H(i, j) = B_iᵀ W_{i+1}.
+      W_next.noalias() = Q[N] * gamma(N, j);
+      for (int i = N - 1; i >= j; --i) {
+        const Mat<double, NU, NU> Hij = B[i].transpose() * W_next;
+        H.template block<NU, NU>(i * nu_total + offset, j * nu_total + offset) += Hij;
+        if (i != j) H.template block<NU, NU>(j * nu_total + offset, i * nu_total + offset) += Hij.transpose();
+        if (i > j) {
+          W.noalias() = Q[i] * gamma(i, j);
+          W.noalias() += A[i].transpose() * W_next;
+          W_next = W;
+        }
+      }
+    }
+  }
+
+  /// Gradient of the block-diagonal reference cost: g(j) = B_jᵀ λ_{j+1} with
+  /// λ_N = ∇_N, λ_k = ∇_k + A_kᵀ λ_{k+1}, ∇_k = q_k + Q_k z_k the cost slope at
+  /// the zero-input prediction z_k.
+  template <class ArrA, class ArrB, class ArrGrad, class Gradient>
+  void add_gradient(const ArrA& A, const ArrB& B, const ArrGrad& slope, int nu_total, int offset,
+                    Gradient& g) const {
+    Vec<double, NX> lambda = slope[N];
+    for (int j = N - 1; j >= 0; --j) {
+      g.template segment<NU>(j * nu_total + offset).noalias() += B[j].transpose() * lambda;
+      if (j > 0) {
+        const Vec<double, NX> next = slope[j] + A[j].transpose() * lambda;
+        lambda = next;
+      }
+    }
+  }
+
+ private:
+  std::vector<MatXU> gamma_;
+  std::vector<MatPU> gamma_p_;
+};
+
+}  // namespace cotrack

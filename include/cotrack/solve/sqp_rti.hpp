@@ -1,0 +1,1086 @@
+#pragma once
+// TrackingNmpc: the cooperative tracking NMPC (thesis sections 4.3-4.5, 5.2)
+// solved by a Gauss-Newton SQP real-time iteration (Diehl's RTI):
+//
+//   prepare()      shift the last solution by one control period, linearise every
+//                  shooting interval (RK4 + exact sensitivities, agents and
+//                  covariance together) and condense to a dense QP in Δu;
+//   feedback(x0)   embed the measured state, solve the QP warm-started from the
+//                  previous active set, apply the full step, return u_0;
+//   step(x0)       both.
+//
+// NMPC state per node: every agent's state and the packed embedded Kalman-Bucy
+// covariance p (DESIGN.md decision 3). The target's predicted positions at the
+// nodes are a parameter (the intermittent filter's extrapolation); P at node 0 is
+// the filter's covariance. Nothing allocates and nothing throws after
+// construction; every call reports a status, and the returned inputs respect the
+// rotor force and rate bounds whatever the QP reported.
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <tuple>
+
+#include "cotrack/estimate/kalman_bucy.hpp"
+#include "cotrack/ocp/costs.hpp"
+#include "cotrack/ocp/coupled_step.hpp"
+#include "cotrack/ocp/team.hpp"
+#include "cotrack/solve/active_set_qp.hpp"
+#include "cotrack/solve/condense.hpp"
+
+namespace cotrack {
+
+/// Outcome of a control step. Every status still comes with a usable,
+/// bounds-respecting input (see TrackingNmpc::feedback for the fallback).
+enum class NmpcStatus {
+  Ok,                  ///< QP solved; the input is the new plan's first
+  QpIterationLimit,    ///< QP hit its iteration cap; its best iterate, clipped to the bounds, was applied
+  QpFailed,            ///< QP infeasible or numerically failed: fallback input used
+  InvalidState,        ///< non-finite agent state or a quaternion far from unit norm: fallback used, nothing changed
+  InvalidCovariance,   ///< P0 non-finite, asymmetric or not positive definite: fallback used, nothing changed
+  InvalidTarget,       ///< target prediction non-finite: fallback used, nothing changed
+  NumericalFailure     ///< non-finite numbers in the linearisation or the step: fallback used, plan reset
+};
+
+/// Name of an NmpcStatus for logs.
+inline const char* to_string(NmpcStatus s) {
+  switch (s) {
+    case NmpcStatus::Ok: return "ok";
+    case NmpcStatus::QpIterationLimit: return "qp_iteration_limit";
+    case NmpcStatus::QpFailed: return "qp_failed";
+    case NmpcStatus::InvalidState: return "invalid_state";
+    case NmpcStatus::InvalidCovariance: return "invalid_covariance";
+    case NmpcStatus::InvalidTarget: return "invalid_target";
+    case NmpcStatus::NumericalFailure: return "numerical_failure";
+  }
+  return "unknown";
+}
+
+/// Where the returned input came from.
+enum class InputSource {
+  Plan,          ///< the first input of the plan just computed
+  ShiftedPlan,   ///< the previous plan, shifted by one control period (fallback)
+  Hover          ///< hold the hover forces (fallback when no plan exists)
+};
+
+/// Name of an InputSource for logs.
+inline const char* to_string(InputSource s) {
+  switch (s) {
+    case InputSource::Plan: return "plan";
+    case InputSource::ShiftedPlan: return "shifted_plan";
+    case InputSource::Hover: return "hover";
+  }
+  return "unknown";
+}
+
+/// Settings of TrackingNmpc, validated once at construction.
+struct NmpcSettings {
+  double horizon = 1.0;            ///< T [s]; shooting interval h = T / N
+  double control_period = 0.0;     ///< time between step() calls [s]; ≤ 0 means h
+  int sqp_iterations = 1;          ///< 1 = real-time iteration; more = SQP iterations per step
+  PerceptionObjective perception = PerceptionObjective::TraceP;
+  /// Weight of the perception term per node: w Σ_i P_ii (TraceP), w Σ_i R_ii
+  /// (TraceR), w det(P)^(1/dim) (DeterminantP). Compare with ReferenceWeights: with
+  /// table 6.1's position weight 0.01 [1/m²] and tr P ~ 1e-3 m², w ~ 1e2..1e3 makes
+  /// the agents trade metres of reference error for better estimates.
+  double perception_weight = 100.0;
+  double variance_guard = 1e-8;    ///< √x is continued linearly below this [m²]
+  double information_floor = 1e-6; ///< εI added to the fused information for TraceR [1/m²]
+  AvoidanceSettings avoidance{};
+  int max_obstacles = 0;           ///< capacity for set_obstacles (fixed at construction)
+  /// A measured quaternion with |‖q‖ - 1| above this is rejected; below it is normalised.
+  double quaternion_tolerance = 1e-3;
+  QpSettings qp{};
+
+  /// nullptr when valid, else what is wrong.
+  const char* validate() const {
+    if (!(horizon > 0) || !std::isfinite(horizon)) return "horizon must be positive and finite";
+    if (!std::isfinite(control_period)) return "control_period must be finite";
+    if (sqp_iterations < 1) return "sqp_iterations must be at least 1";
+    if (!(perception_weight >= 0) || !std::isfinite(perception_weight)) return "perception_weight must be >= 0";
+    if (!(variance_guard > 0)) return "variance_guard must be positive";
+    if (!(information_floor > 0)) return "information_floor must be positive";
+    if (!(avoidance.weight >= 0) || !(avoidance.agent_distance >= 0) || !(avoidance.obstacle_margin >= 0))
+      return "avoidance settings must be non-negative";
+    if (max_obstacles < 0) return "max_obstacles must be >= 0";
+    if (!(quaternion_tolerance > 0)) return "quaternion_tolerance must be positive";
+    return qp.validate();
+  }
+};
+
+/// The cost of the current plan split by term (see ocp/costs.hpp).
+struct NmpcCost {
+  double reference = 0, input = 0, perception = 0, avoidance = 0;
+  double total() const { return reference + input + perception + avoidance; }
+};
+
+/// What one control step did.
+struct NmpcResult {
+  NmpcStatus status = NmpcStatus::Ok;
+  InputSource source = InputSource::Hover;
+  QpStatus qp_status = QpStatus::Solved;
+  int qp_iterations = 0;           ///< summed over SQP iterations
+  int sqp_iterations = 0;
+  NmpcCost cost{};                 ///< at the last linearisation point
+  double step_norm = 0;            ///< ‖Δu‖ of the last QP step
+  double prepare_us = 0;           ///< time in preparation (shift, linearise, condense) [µs]
+  double feedback_us = 0;          ///< time in feedback (QP and step) [µs]
+  double linearize_us = 0;         ///< part of prepare_us: integration, sensitivities, costs
+  double condense_us = 0;          ///< part of prepare_us: condensing
+  double qp_us = 0;                ///< part of feedback_us: the QP solve
+};
+
+/// Cooperative tracking NMPC for a team (TeamT = Team<...>) observing a target
+/// with motion model Target over N shooting intervals.
+template <class TeamT, TargetMotionModel Target, int N = 20>
+class TrackingNmpc {
+ public:
+  static_assert(N >= 2, "TrackingNmpc needs at least 2 shooting intervals");
+  using Covariance = KalmanBucy<Target>;
+  static constexpr int K = TeamT::size;
+  static constexpr int nx = TeamT::nx;      ///< stacked team state
+  static constexpr int nu = TeamT::nu;      ///< stacked team input
+  static constexpr int dim = Target::dim;
+  static constexpr int np = Covariance::n;  ///< packed covariance entries
+  static constexpr int num_variables = N * nu;
+  static constexpr int num_force_rows = N * nu;
+  static constexpr int horizon_nodes = N;
+  template <int I>
+  using Agent = typename TeamT::template Agent<I>;
+
+  using State = Vec<double, nx>;
+  using Input = Vec<double, nu>;
+  using CovarianceMatrix = Mat<double, dim, dim>;
+  using TargetPrediction = Mat<double, 3, N + 1>;
+
+  /// Allocates all storage; throws std::invalid_argument for invalid settings.
+  TrackingNmpc(TeamT team, Target target, const NmpcSettings& settings = {})
+      : team_(std::move(team)), covariance_{target}, settings_(checked(settings)),
+        h_(settings.horizon / N),
+        tau_(settings.control_period > 0 ? settings.control_period : settings.horizon / N),
+        rows_per_node_(perception_rows() + K * (K - 1) / 2 + K * settings.max_obstacles),
+        ws_(std::make_unique<Workspace>()),
+        qp_(num_variables, num_force_rows, settings.qp) {
+    prepare_workspace(*ws_);
+    coupling_rows_.setZero((N + 1) * rows_per_node_, num_variables);
+    obstacles_.assign(static_cast<std::size_t>(settings.max_obstacles), SphereObstacle{});
+    H_.setZero(num_variables, num_variables);
+    g_.setZero(num_variables);
+    A_.setZero(num_force_rows, num_variables);
+    lb_.setZero(num_variables);
+    ub_.setZero(num_variables);
+    lbA_.setZero(num_force_rows);
+    ubA_.setZero(num_force_rows);
+    du_.setZero(num_variables);
+    TeamT::for_each_agent([&](auto I) {
+      using A = Agent<I>;
+      auto& a = std::get<I>(ws_->agents);
+      const auto& agent = team_.template agent<I>();
+      a.hover = agent.hover_forces();
+      a.gamma_min = agent.params.gamma_min;
+      a.gamma_max = agent.params.gamma_max;
+      a.rate_min = agent.params.rate_min;
+      a.rate_max = agent.params.rate_max;
+      a.sqrt_weights = ReferenceWeights{}.stacked().cwiseSqrt();
+      a.sqrt_input_weight = std::sqrt(ReferenceWeights{}.input);
+      for (auto& ref : a.reference) ref = AgentReference{};
+      (void)sizeof(A);
+    });
+    target_.setZero();
+    rate_command_.setZero();
+    force_command_.setZero();
+  }
+
+  // ---------------------------------------------------------------- set-up
+
+  /// Reference weights of agent `agent` (table 6.1 by default). False if invalid.
+  bool set_weights(int agent, const ReferenceWeights& w) {
+    if (agent < 0 || agent >= K || !w.valid()) return false;
+    with_agent(agent, [&](auto& a) {
+      a.sqrt_weights = w.stacked().cwiseSqrt();
+      a.sqrt_input_weight = std::sqrt(w.input);
+    });
+    return true;
+  }
+
+  /// The same reference at every node for agent `agent`. False if non-finite.
+  bool set_reference(int agent, const AgentReference& ref) {
+    if (agent < 0 || agent >= K || !finite(ref)) return false;
+    with_agent(agent, [&](auto& a) {
+      for (auto& r : a.reference) r = ref;
+    });
+    return true;
+  }
+
+  /// Reference of agent `agent` at node k (0..N).
+  bool set_reference(int agent, int k, const AgentReference& ref) {
+    if (agent < 0 || agent >= K || k < 0 || k > N || !finite(ref)) return false;
+    with_agent(agent, [&](auto& a) { a.reference[k] = ref; });
+    return true;
+  }
+
+  /// Reference of agent `agent` at node k.
+  AgentReference reference(int agent, int k) const {
+    AgentReference out;
+    with_agent(agent, [&](const auto& a) { out = a.reference[k]; });
+    return out;
+  }
+
+  /// Perception objective and weight, changeable between steps.
+  void set_perception(PerceptionObjective objective, double weight) {
+    settings_.perception = objective;
+    if (weight >= 0 && std::isfinite(weight)) settings_.perception_weight = weight;
+    prepared_ = false;
+  }
+
+  /// Static spherical obstacles (at most settings.max_obstacles). False if too many.
+  bool set_obstacles(const SphereObstacle* obstacles, int count) {
+    if (count < 0 || count > settings_.max_obstacles) return false;
+    for (int i = 0; i < settings_.max_obstacles; ++i)
+      obstacles_[static_cast<std::size_t>(i)] = i < count ? obstacles[i] : SphereObstacle{};
+    num_obstacles_ = count;
+    return true;
+  }
+
+  /// Target positions predicted at the N+1 nodes (world frame [m]), e.g. from
+  /// IntermittentKF::extrapolate. Rejected (InvalidTarget) if not finite.
+  NmpcStatus set_target_prediction(const TargetPrediction& positions) noexcept {
+    if (!positions.allFinite()) return NmpcStatus::InvalidTarget;
+    target_ = positions;
+    prepared_ = false;
+    return NmpcStatus::Ok;
+  }
+
+  /// Forget the plan: the next feedback starts from a forward simulation.
+  void reset() noexcept {
+    initialized_ = false;
+    prepared_ = false;
+    qp_.reset();
+  }
+
+  // ------------------------------------------------------------- control step
+
+  /// Preparation phase: shifts the previous plan by one control period, then
+  /// linearises and condenses around it. Does nothing before the first feedback.
+  NmpcStatus prepare() noexcept {
+    const auto t0 = Clock::now();
+    if (!initialized_) return NmpcStatus::Ok;
+    if (pending_shift_) {
+      shift();
+      pending_shift_ = false;
+    }
+    const NmpcStatus s = linearize_and_condense();
+    last_prepare_us_ = micros(t0);
+    return s;
+  }
+
+  /// Feedback phase with the measured team state x0 and the filter's covariance
+  /// P0: solves the QP and applies the step. On invalid input or a failed QP the
+  /// plan is left as it was and the input falls back to the shifted previous
+  /// plan's first input, or to holding the hover forces when there is no plan;
+  /// rates and force commands are always clipped to their bounds.
+  NmpcResult feedback(const State& x0_in, const CovarianceMatrix& P0) noexcept {
+    const auto t0 = Clock::now();
+    NmpcResult result;
+    result.prepare_us = last_prepare_us_;
+    result.linearize_us = last_linearize_us_;
+    result.condense_us = last_condense_us_;
+    State x0 = x0_in;
+    const NmpcStatus input_status = validate_input(x0, P0);
+    if (input_status != NmpcStatus::Ok) return fallback(x0_in, input_status, result, t0);
+    const Vec<double, np> p0 = Covariance::pack(P0);
+
+    if (!initialized_) {
+      initialize(x0, p0);
+      const auto tp = Clock::now();
+      if (linearize_and_condense() != NmpcStatus::Ok) {
+        initialized_ = false;
+        return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
+      }
+      result.prepare_us = micros(tp);
+      result.linearize_us = last_linearize_us_;
+      result.condense_us = last_condense_us_;
+    } else if (!prepared_) {
+      if (linearize_and_condense() != NmpcStatus::Ok) {
+        initialized_ = false;
+        return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
+      }
+    }
+
+    result.cost = cost_;
+    for (int it = 0; it < settings_.sqp_iterations; ++it) {
+      if (it > 0 && linearize_and_condense() != NmpcStatus::Ok) {
+        initialized_ = false;
+        return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
+      }
+      const auto tq = Clock::now();
+      build_gradient_and_bounds(x0, p0);
+      const QpInfo info = qp_.solve(H_, g_, A_, lb_, ub_, lbA_, ubA_);
+      result.qp_us += micros(tq);
+      result.qp_iterations += info.iterations;
+      result.qp_status = info.status;
+      result.sqp_iterations = it + 1;
+      const bool usable = (info.status == QpStatus::Solved || info.status == QpStatus::MaxIterations) &&
+                          qp_.solution().allFinite();
+      if (!usable) {
+        qp_.reset();
+        return fallback(x0_in, NmpcStatus::QpFailed, result, t0);
+      }
+      du_ = qp_.solution().cwiseMax(lb_).cwiseMin(ub_);
+      result.step_norm = du_.norm();
+      if (!apply_step(x0, p0)) {
+        initialized_ = false;
+        qp_.reset();
+        return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
+      }
+      result.cost = cost_;
+      if (info.status == QpStatus::MaxIterations) result.status = NmpcStatus::QpIterationLimit;
+      prepared_ = false;
+    }
+    set_commands_from_plan(x0);
+    result.source = InputSource::Plan;
+    pending_shift_ = true;
+    result.feedback_us = micros(t0);
+    return result;
+  }
+
+  /// prepare() then feedback(x0, P0).
+  NmpcResult step(const State& x0, const CovarianceMatrix& P0) noexcept {
+    const NmpcStatus s = prepare();
+    NmpcResult r = feedback(x0, P0);
+    if (s != NmpcStatus::Ok && r.status == NmpcStatus::Ok) r.status = s;
+    return r;
+  }
+
+  // ------------------------------------------------------------------ outputs
+
+  /// u_0 = γ̇ for every agent (stacked like TeamT) [N/s], within the rate bounds.
+  const Input& rate_command() const { return rate_command_; }
+  /// Rotor forces to apply over the next control period: γ_0 + τ u_0 clipped to
+  /// [γ_min, γ_max] [N].
+  const Input& force_command() const { return force_command_; }
+  /// Planned team states at the nodes (the last solution).
+  const std::array<State, N + 1>& planned_states() const { return ws_->x; }
+  /// Planned inputs u_k, k = 0..N-1.
+  const std::array<Input, N>& planned_inputs() const { return ws_->u; }
+  /// Planned embedded covariance at node k.
+  CovarianceMatrix planned_covariance(int k) const { return Covariance::unpack(ws_->p[k]); }
+  /// Shooting interval h = T/N [s].
+  double interval() const { return h_; }
+  /// The team (agents' parameters and cameras).
+  const TeamT& team() const { return team_; }
+  /// Settings in force.
+  const NmpcSettings& settings() const { return settings_; }
+
+  /// The last condensed QP (for dumping with write_qp_file and replaying).
+  const Eigen::MatrixXd& qp_hessian() const { return H_; }
+  const Eigen::VectorXd& qp_gradient() const { return g_; }
+  const Eigen::MatrixXd& qp_constraints() const { return A_; }
+  const Eigen::VectorXd& qp_lower_bounds() const { return lb_; }
+  const Eigen::VectorXd& qp_upper_bounds() const { return ub_; }
+  const Eigen::VectorXd& qp_row_lower_bounds() const { return lbA_; }
+  const Eigen::VectorXd& qp_row_upper_bounds() const { return ubA_; }
+  /// The QP solver (multipliers and working set of the last solve).
+  const ActiveSetQp<>& qp_solver() const { return qp_; }
+
+  /// Nonlinear objective of the input sequence `inputs` from (x0, P0), by forward
+  /// simulation with the same RK4 map (no multiple-shooting gaps). Diagnostic and
+  /// test oracle; not for the control loop.
+  NmpcCost evaluate_cost(const State& x0, const CovarianceMatrix& P0, const std::array<Input, N>& inputs) const {
+    auto scratch = std::make_unique<Workspace>();  // diagnostic: allocates
+    Workspace& w = *scratch;
+    prepare_workspace(w);
+    w.x[0] = x0;
+    w.p[0] = Covariance::pack(P0);
+    w.u = inputs;
+    for (int k = 0; k < N; ++k) {
+      Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, w.step);
+      TeamT::for_each_agent([&](auto I) {
+        w.x[k + 1].template segment<Agent<I>::nx>(TeamT::template x_offset<I>) = std::get<I>(w.step.agents).x_next;
+      });
+      w.p[k + 1] = w.step.p_next;
+    }
+    node_costs(w);
+    return current_cost(w);
+  }
+
+  /// Gradient of evaluate_cost with respect to the inputs at the current plan,
+  /// from the last linearisation with zero initial-state change (the condensed
+  /// QP's gradient g). Valid after prepare() or feedback().
+  const Eigen::VectorXd& condensed_gradient() const { return g_; }
+  /// The last QP step Δu (stacked like the QP variables: node-major, then agents).
+  const Eigen::VectorXd& last_step() const { return du_; }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  using Step = CoupledStep<TeamT, Target>;
+
+  static double micros(Clock::time_point t0) {
+    return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+  }
+
+  static const NmpcSettings& checked(const NmpcSettings& s) {
+    if (const char* e = s.validate()) throw std::invalid_argument(std::string("cotrack::TrackingNmpc: ") + e);
+    return s;
+  }
+
+  static constexpr int kMaxPerceptionRows = dim > 3 ? dim : 3;
+  int perception_rows() const { return kMaxPerceptionRows; }
+
+  /// One agent's share of the workspace.
+  template <class A>
+  struct AgentWork {
+    static constexpr int ax = A::nx, au = A::nu;
+    std::array<Mat<double, ax, ax>, N> A_x;
+    std::array<Mat<double, ax, au>, N> B_u;
+    std::array<Mat<double, np, ax>, N> P_x;
+    std::array<Mat<double, np, au>, N> P_u;
+    std::array<Vec<double, ax>, N> defect;
+    std::array<Mat<double, ax, ax>, N + 1> Q;      // J_refᵀ J_ref
+    std::array<Vec<double, ax>, N + 1> q;          // J_refᵀ r_ref
+    std::array<Vec<double, ax>, N + 1> z;          // zero-input prediction of Δx
+    std::array<Vec<double, ax>, N + 1> slope;      // q + Q z
+    std::array<Vec<double, ax>, N + 1> dx;         // the step's Δx
+    std::array<InformationJacobian, N + 1> info;   // camera information at the nodes
+    std::array<AgentReference, N + 1> reference;
+    Vec<double, 18> sqrt_weights;
+    double sqrt_input_weight = 0;
+    Vec<double, au> hover, gamma_min, gamma_max, rate_min, rate_max;
+    Eigen::MatrixXd coupling_x;                    // coupling rows' Jacobian wrt this agent's state
+    AgentCondensing<ax, au, np, N> condensing;
+    AgentWork() : coupling_x(0, ax) {}
+  };
+
+  template <int... I>
+  static auto agent_work_tuple(std::integer_sequence<int, I...>) -> std::tuple<AgentWork<Agent<I>>...>;
+  using AgentTuple = decltype(agent_work_tuple(std::make_integer_sequence<int, K>{}));
+
+  /// Everything too large for the stack, allocated once.
+  struct Workspace {
+    std::array<State, N + 1> x;
+    std::array<Vec<double, np>, N + 1> p;
+    std::array<Input, N> u;
+    std::array<Mat<double, np, np>, N> P_p;
+    std::array<Vec<double, np>, N> p_defect;
+    std::array<Vec<double, np>, N + 1> zp;
+    std::array<Vec<double, np>, N + 1> dp;
+    AgentTuple agents;
+    typename Step::Result step;
+    Eigen::VectorXd coupling_r;     // coupling residual values, (N+1)·rows_per_node
+    Eigen::MatrixXd coupling_p;     // their Jacobian wrt the packed covariance
+    std::array<std::array<double, K>, N + 1> reference_cost{};
+  };
+
+  /// Sizes a workspace's dynamic parts and copies the live weights and references.
+  void prepare_workspace(Workspace& w) const {
+    const int rows = (N + 1) * rows_per_node_;
+    w.coupling_r.setZero(rows);
+    w.coupling_p.setZero(rows, np);
+    TeamT::for_each_agent([&](auto I) {
+      auto& a = std::get<I>(w.agents);
+      a.coupling_x.setZero(rows, Agent<I>::nx);
+      if (&w != ws_.get()) {
+        const auto& live = std::get<I>(ws_->agents);
+        a.reference = live.reference;
+        a.sqrt_weights = live.sqrt_weights;
+        a.sqrt_input_weight = live.sqrt_input_weight;
+      }
+    });
+  }
+
+  template <class F>
+  void with_agent(int index, F&& f) {
+    TeamT::for_each_agent([&](auto I) {
+      if (I == index) f(std::get<I>(ws_->agents));
+    });
+  }
+  template <class F>
+  void with_agent(int index, F&& f) const {
+    TeamT::for_each_agent([&](auto I) {
+      if (I == index) f(std::get<I>(ws_->agents));
+    });
+  }
+
+  static bool finite(const AgentReference& r) {
+    return r.position.allFinite() && r.attitude.allFinite() && r.velocity.allFinite() &&
+           r.angular_velocity.allFinite() && r.acceleration.allFinite() && r.angular_acceleration.allFinite() &&
+           r.attitude.norm() > 0.5;
+  }
+
+  // -------------------------------------------------------------- validation
+
+  NmpcStatus validate_input(State& x0, const CovarianceMatrix& P0) const {
+    if (!target_.allFinite()) return NmpcStatus::InvalidTarget;
+    if (!x0.allFinite()) return NmpcStatus::InvalidState;
+    bool quaternions_ok = true;
+    TeamT::for_each_agent([&](auto I) {
+      using A = Agent<I>;
+      auto q = x0.template segment<4>(TeamT::template x_offset<I> + A::iq);
+      const double norm = q.norm();
+      if (!(std::abs(norm - 1.0) <= settings_.quaternion_tolerance)) quaternions_ok = false;
+      else q /= norm;
+    });
+    if (!quaternions_ok) return NmpcStatus::InvalidState;
+    if (!P0.allFinite()) return NmpcStatus::InvalidCovariance;
+    const double scale = P0.cwiseAbs().maxCoeff();
+    if (!((P0 - P0.transpose()).cwiseAbs().maxCoeff() <= 1e-9 * std::max(scale, 1e-300)))
+      return NmpcStatus::InvalidCovariance;
+    if (!positive_definite(P0)) return NmpcStatus::InvalidCovariance;
+    return NmpcStatus::Ok;
+  }
+
+  /// Cholesky test without <Eigen/Cholesky> (dim ≤ 9).
+  static bool positive_definite(const CovarianceMatrix& P) {
+    CovarianceMatrix L = CovarianceMatrix::Zero();
+    for (int j = 0; j < dim; ++j) {
+      double d = P(j, j);
+      for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
+      if (!(d > 0)) return false;
+      L(j, j) = std::sqrt(d);
+      for (int i = j + 1; i < dim; ++i) {
+        double s = P(i, j);
+        for (int k = 0; k < j; ++k) s -= L(i, k) * L(j, k);
+        L(i, j) = s / L(j, j);
+      }
+    }
+    return true;
+  }
+
+  // ------------------------------------------------------------ trajectory
+
+  /// First guess by forward simulation from x0 with every rotor force held
+  /// (u = 0): no multiple-shooting gaps (DESIGN.md lessons).
+  void initialize(const State& x0, const Vec<double, np>& p0) {
+    Workspace& w = *ws_;
+    w.x[0] = x0;
+    w.p[0] = p0;
+    for (auto& u : w.u) u.setZero();
+    for (int k = 0; k < N; ++k) {
+      Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, w.step);
+      TeamT::for_each_agent([&](auto I) {
+        w.x[k + 1].template segment<Agent<I>::nx>(TeamT::template x_offset<I>) = std::get<I>(w.step.agents).x_next;
+      });
+      w.p[k + 1] = w.step.p_next;
+    }
+    qp_.reset();
+    initialized_ = true;
+    prepared_ = false;
+    pending_shift_ = false;
+  }
+
+  /// Moves the plan forward by τ: node k takes the plan's value at t_k + τ
+  /// (linear interpolation of states, quaternions renormalised; inputs piecewise
+  /// constant). The tail beyond the old horizon repeats the last input and is
+  /// re-simulated.
+  void shift() {
+    Workspace& w = *ws_;
+    const double s = tau_ / h_;
+    const int whole = static_cast<int>(std::floor(s + 1e-9));
+    const double frac = std::max(0.0, s - whole);
+    for (int k = 0; k <= N; ++k) {
+      const int i = k + whole;
+      if (i + 1 <= N) {
+        w.x[k] = (1.0 - frac) * w.x[i] + frac * w.x[i + 1];
+        w.p[k] = (1.0 - frac) * w.p[i] + frac * w.p[i + 1];
+      } else if (i <= N) {
+        w.x[k] = w.x[i];
+        w.p[k] = w.p[i];
+      }
+      if (k < N) w.u[k] = w.u[std::min(N - 1, static_cast<int>(std::floor(k + s + 1e-9)))];
+    }
+    const int first_tail = std::max(1, N - whole + (frac > 0 ? 0 : 1));
+    for (int k = first_tail; k <= N; ++k) {
+      Step::step(team_, covariance_, w.x[k - 1], w.u[k - 1], w.p[k - 1], target_.col(k), h_, w.step);
+      TeamT::for_each_agent([&](auto I) {
+        w.x[k].template segment<Agent<I>::nx>(TeamT::template x_offset<I>) = std::get<I>(w.step.agents).x_next;
+      });
+      w.p[k] = w.step.p_next;
+    }
+    normalize_quaternions();
+  }
+
+  void normalize_quaternions() {
+    for (auto& x : ws_->x) {
+      TeamT::for_each_agent([&](auto I) {
+        auto q = x.template segment<4>(TeamT::template x_offset<I> + Agent<I>::iq);
+        const double n = q.norm();
+        if (n > 0) q /= n;
+      });
+    }
+  }
+
+  // ---------------------------------------------------------- linearisation
+
+  NmpcStatus linearize_and_condense() {
+    const auto t0 = Clock::now();
+    Workspace& w = *ws_;
+    for (int k = 0; k < N; ++k) {
+      Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, w.step);
+      w.P_p[k] = w.step.P_p;
+      w.p_defect[k] = w.step.p_next - w.p[k + 1];
+      TeamT::for_each_agent([&](auto I) {
+        using A = Agent<I>;
+        auto& a = std::get<I>(w.agents);
+        const auto& b = std::get<I>(w.step.agents);
+        a.A_x[k] = b.A_x;
+        a.B_u[k] = b.B_u;
+        a.P_x[k] = b.P_x;
+        a.P_u[k] = b.P_u;
+        a.defect[k] = b.x_next - w.x[k + 1].template segment<A::nx>(TeamT::template x_offset<I>);
+      });
+      if (w.step.status != CovarianceStepStatus::Converged) return NmpcStatus::NumericalFailure;
+    }
+    node_costs(w);
+    cost_ = current_cost(w);
+    last_linearize_us_ = micros(t0);
+
+    const auto t1 = Clock::now();
+    condense();
+    last_condense_us_ = micros(t1);
+    if (!H_.allFinite() || !coupling_rows_.allFinite() || !g_finite_inputs()) return NmpcStatus::NumericalFailure;
+    prepared_ = true;
+    return NmpcStatus::Ok;
+  }
+
+  /// Residuals and their Gauss-Newton pieces at every node of the plan in w. The
+  /// reference term needs f and ∂f/∂x (accelerations); node N reuses u_{N-1},
+  /// which the accelerations do not depend on (γ is state).
+  void node_costs(Workspace& w) const {
+    for (int k = 0; k <= N; ++k) {
+      TeamT::for_each_agent([&](auto I) {
+        using A = Agent<I>;
+        auto& a = std::get<I>(w.agents);
+        const Vec<double, A::nx> xa = w.x[k].template segment<A::nx>(TeamT::template x_offset<I>);
+        const Vec<double, A::nu> ua = w.u[std::min(k, N - 1)].template segment<A::nu>(TeamT::template u_offset<I>);
+        reference_residual<I>(w, k, team_.template agent<I>().linearize(xa, ua));
+        if (settings_.perception == PerceptionObjective::TraceR)
+          a.info[k] = camera_information(team_.cameras[I], xa.template segment<3>(A::ip),
+                                         xa.template segment<4>(A::iq), target_.col(k));
+      });
+    }
+    coupling_residuals(w);
+  }
+
+  bool g_finite_inputs() const {
+    const Workspace& w = *ws_;
+    return w.coupling_r.allFinite() && std::isfinite(cost_.total());
+  }
+
+  /// Gauss-Newton pieces of agent I's reference residual at node k:
+  /// r = √w ⊙ [p - p_r; log(q ⊗ q_r*); v - v_r; ω - ω_r; v̇ - a_r; ω̇ - α_r],
+  /// Q = JᵀJ, q = Jᵀr, with v̇, ω̇ and their Jacobians from the model's f, ∂f/∂x.
+  template <int I>
+  static void reference_residual(Workspace& w, int k, const Linearization<Agent<I>::nx, Agent<I>::nu>& lin) {
+    using A = Agent<I>;
+    constexpr int ax = A::nx;
+    auto& a = std::get<I>(w.agents);
+    const AgentReference& ref = a.reference[k];
+    const Vec<double, ax> xa = w.x[k].template segment<ax>(TeamT::template x_offset<I>);
+    Vec<double, 18> r;
+    Mat<double, 18, ax> J = Mat<double, 18, ax>::Zero();
+    r.template segment<3>(0) = xa.template segment<3>(A::ip) - ref.position;
+    J.template block<3, 3>(0, A::ip).setIdentity();
+    // Attitude: rotation vector of q ⊗ q_r*, differentiated by forward AD in q.
+    using D4 = Dual<double, 4>;
+    Vec4<D4> qd;
+    for (int i = 0; i < 4; ++i) qd(i) = D4::variable(xa(A::iq + i), i);
+    const Vec3<D4> e = quat_log<D4>(quat_multiply<D4>(qd, quat_conjugate<double>(ref.attitude).template cast<D4>()));
+    for (int i = 0; i < 3; ++i) {
+      r(3 + i) = e(i).a;
+      J.template block<1, 4>(3 + i, A::iq) = e(i).d.transpose();
+    }
+    r.template segment<3>(6) = xa.template segment<3>(A::iv) - ref.velocity;
+    J.template block<3, 3>(6, A::iv).setIdentity();
+    r.template segment<3>(9) = xa.template segment<3>(A::iw) - ref.angular_velocity;
+    J.template block<3, 3>(9, A::iw).setIdentity();
+    r.template segment<3>(12) = lin.f.template segment<3>(A::iv) - ref.acceleration;
+    J.template middleRows<3>(12) = lin.A.template middleRows<3>(A::iv);
+    r.template segment<3>(15) = lin.f.template segment<3>(A::iw) - ref.angular_acceleration;
+    J.template middleRows<3>(15) = lin.A.template middleRows<3>(A::iw);
+    r.array() *= a.sqrt_weights.array();
+    J.array().colwise() *= a.sqrt_weights.array();
+    a.Q[k].noalias() = J.transpose() * J;
+    a.q[k].noalias() = J.transpose() * r;
+    w.reference_cost[k][I] = r.squaredNorm();
+  }
+
+  /// Residual rows that couple agents: perception (on p, or on the poses for
+  /// TraceR), inter-agent and obstacle avoidance, at every node.
+  void coupling_residuals(Workspace& w) const {
+    w.coupling_r.setZero();
+    w.coupling_p.setZero();
+    std::apply([](auto&... a) { (a.coupling_x.setZero(), ...); }, w.agents);
+    const double sw = std::sqrt(settings_.perception_weight);
+    for (int k = 0; k <= N; ++k) {
+      const int row0 = k * rows_per_node_;
+      switch (settings_.perception) {
+        case PerceptionObjective::None: break;
+        case PerceptionObjective::TraceP: {
+          for (int i = 0; i < dim; ++i) {
+            const int e = Covariance::diagonal_index(i);
+            using D1 = Dual<double, 1>;
+            const D1 s = guarded_sqrt(D1::variable(w.p[k](e), 0), settings_.variance_guard);
+            w.coupling_r(row0 + i) = sw * s.a;
+            w.coupling_p(row0 + i, e) = sw * s.d(0);
+          }
+          break;
+        }
+        case PerceptionObjective::DeterminantP: {
+          using D = Dual<double, np>;
+          Vec<D, np> pd;
+          for (int i = 0; i < np; ++i) pd(i) = D::variable(w.p[k](i), i);
+          const D value = geometric_mean_eigenvalue<D>(Covariance::template unpack<D>(pd));
+          const D s = guarded_sqrt(value, settings_.variance_guard);
+          w.coupling_r(row0) = sw * s.a;
+          w.coupling_p.row(row0) = sw * s.d.transpose();
+          break;
+        }
+        case PerceptionObjective::TraceR: {
+          using D = Dual<double, 6>;
+          Mat3<D> Wd;
+          Mat3<double> W = Mat3<double>::Zero();
+          TeamT::for_each_agent([&](auto I) { W += std::get<I>(w.agents).info[k].W; });
+          for (int e = 0; e < 6; ++e) {
+            const D v = D::variable(W(detail::kSym3Row[e], detail::kSym3Col[e]), e);
+            Wd(detail::kSym3Row[e], detail::kSym3Col[e]) = v;
+            Wd(detail::kSym3Col[e], detail::kSym3Row[e]) = v;
+          }
+          for (int i = 0; i < 3; ++i) Wd(i, i) += D(settings_.information_floor);
+          const Mat3<D> R = inverse3<D>(Wd);
+          for (int i = 0; i < 3; ++i) {
+            const D s = guarded_sqrt(R(i, i), settings_.variance_guard);
+            w.coupling_r(row0 + i) = sw * s.a;
+            TeamT::for_each_agent([&](auto I) {
+              using A = Agent<I>;
+              auto& a = std::get<I>(w.agents);
+              const Mat<double, 1, 7> dz = sw * s.d.transpose() * a.info[k].dW_dz;
+              a.coupling_x.block(row0 + i, A::ip, 1, 3) = dz.template leftCols<3>();
+              a.coupling_x.block(row0 + i, A::iq, 1, 4) = dz.template rightCols<4>();
+            });
+          }
+          break;
+        }
+      }
+      if (settings_.avoidance.weight > 0) avoidance_rows(w, k, row0 + perception_rows());
+    }
+  }
+
+  void avoidance_rows(Workspace& w, int k, int row) const {
+    const double sw = std::sqrt(settings_.avoidance.weight);
+    auto position = [&](auto I) {
+      return Vec3<double>(w.x[k].template segment<3>(TeamT::template x_offset<I> + Agent<I>::ip));
+    };
+    TeamT::for_each_agent([&](auto I) {
+      TeamT::for_each_agent([&](auto J) {
+        if constexpr (J > I) {
+          Vec3<double> grad;
+          const double hinge = hinge_distance(position(I), position(J), settings_.avoidance.agent_distance, &grad);
+          w.coupling_r(row) = sw * hinge;
+          std::get<I>(w.agents).coupling_x.block(row, Agent<I>::ip, 1, 3) = sw * grad.transpose();
+          std::get<J>(w.agents).coupling_x.block(row, Agent<J>::ip, 1, 3) = -sw * grad.transpose();
+          ++row;
+        }
+      });
+    });
+    TeamT::for_each_agent([&](auto I) {
+      for (int o = 0; o < settings_.max_obstacles; ++o) {
+        const SphereObstacle& obs = obstacles_[static_cast<std::size_t>(o)];
+        Vec3<double> grad = Vec3<double>::Zero();
+        const double hinge = o < num_obstacles_ ? hinge_distance(position(I), obs.center,
+                                                                 obs.radius + settings_.avoidance.obstacle_margin, &grad)
+                                                : 0.0;
+        w.coupling_r(row) = sw * hinge;
+        std::get<I>(w.agents).coupling_x.block(row, Agent<I>::ip, 1, 3) = sw * grad.transpose();
+        ++row;
+      }
+    });
+  }
+
+  /// (det P)^(1/dim) by a Cholesky factorisation on any scalar.
+  template <class S>
+  static S geometric_mean_eigenvalue(const Mat<S, dim, dim>& P) {
+    using std::log, std::exp, std::sqrt;
+    Mat<S, dim, dim> L = Mat<S, dim, dim>::Zero();
+    S log_det(0);
+    for (int j = 0; j < dim; ++j) {
+      S d = P(j, j);
+      for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
+      if (!(d > S(0))) d = S(1e-300);
+      L(j, j) = sqrt(d);
+      log_det += S(2) * log(L(j, j));
+      for (int i = j + 1; i < dim; ++i) {
+        S s = P(i, j);
+        for (int k = 0; k < j; ++k) s -= L(i, k) * L(j, k);
+        L(i, j) = s / L(j, j);
+      }
+    }
+    return exp(log_det / S(dim));
+  }
+
+  /// Inverse of a symmetric positive definite 3x3 by its adjugate.
+  template <class S>
+  static Mat3<S> inverse3(const Mat3<S>& M) {
+    Mat3<S> adj;
+    adj(0, 0) = M(1, 1) * M(2, 2) - M(1, 2) * M(2, 1);
+    adj(0, 1) = M(0, 2) * M(2, 1) - M(0, 1) * M(2, 2);
+    adj(0, 2) = M(0, 1) * M(1, 2) - M(0, 2) * M(1, 1);
+    adj(1, 0) = M(1, 2) * M(2, 0) - M(1, 0) * M(2, 2);
+    adj(1, 1) = M(0, 0) * M(2, 2) - M(0, 2) * M(2, 0);
+    adj(1, 2) = M(0, 2) * M(1, 0) - M(0, 0) * M(1, 2);
+    adj(2, 0) = M(1, 0) * M(2, 1) - M(1, 1) * M(2, 0);
+    adj(2, 1) = M(0, 1) * M(2, 0) - M(0, 0) * M(2, 1);
+    adj(2, 2) = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);
+    const S det = M(0, 0) * adj(0, 0) + M(0, 1) * adj(1, 0) + M(0, 2) * adj(2, 0);
+    return adj / det;
+  }
+
+  NmpcCost current_cost(const Workspace& w) const {
+    NmpcCost c;
+    for (int k = 0; k <= N; ++k)
+      for (int i = 0; i < K; ++i) c.reference += w.reference_cost[k][i];
+    TeamT::for_each_agent([&](auto I) {
+      const auto& a = std::get<I>(w.agents);
+      for (int k = 0; k < N; ++k) {
+        const double s = a.sqrt_input_weight;
+        c.input += s * s * w.u[k].template segment<Agent<I>::nu>(TeamT::template u_offset<I>).squaredNorm();
+      }
+    });
+    for (int k = 0; k <= N; ++k) {
+      const int row0 = k * rows_per_node_;
+      c.perception += w.coupling_r.segment(row0, perception_rows()).squaredNorm();
+      c.avoidance += w.coupling_r.segment(row0 + perception_rows(), rows_per_node_ - perception_rows()).squaredNorm();
+    }
+    return c;
+  }
+
+  // -------------------------------------------------------------- condensing
+
+  void condense() {
+    Workspace& w = *ws_;
+    H_.setZero();
+    A_.setZero();
+    TeamT::for_each_agent([&](auto I) {
+      using A = Agent<I>;
+      constexpr int au = A::nu;
+      constexpr int off = TeamT::template u_offset<I>;
+      auto& a = std::get<I>(w.agents);
+      a.condensing.sensitivities(a.A_x, a.B_u, a.P_x, a.P_u, w.P_p);
+      a.condensing.add_hessian(a.A_x, a.B_u, a.Q, nu, off, H_);
+      const double wu = a.sqrt_input_weight * a.sqrt_input_weight;
+      for (int j = 0; j < N; ++j)
+        for (int r = 0; r < au; ++r) H_(j * nu + off + r, j * nu + off + r) += wu;
+      // Rotor-force rows γ_a,k = γ_a,k(plan) + Δγ_a,k for k = 1..N.
+      for (int k = 1; k <= N; ++k)
+        for (int j = 0; j < k; ++j)
+          A_.template block<au, au>((k - 1) * nu + off, j * nu + off) =
+              a.condensing.gamma(k, j).template middleRows<au>(A::ig);
+    });
+    // Coupling rows R_k = L_P Γ_P(k, ·) + Σ_a L_a Γ_a(k, ·); node 0 has no Δu.
+    coupling_rows_.setZero();
+    for (int k = 1; k <= N; ++k) {
+      const int row0 = k * rows_per_node_;
+      TeamT::for_each_agent([&](auto I) {
+        using A = Agent<I>;
+        constexpr int off = TeamT::template u_offset<I>;
+        auto& a = std::get<I>(w.agents);
+        for (int j = 0; j < k; ++j) {
+          coupling_rows_.block(row0, j * nu + off, rows_per_node_, A::nu).noalias() =
+              w.coupling_p.middleRows(row0, rows_per_node_) * a.condensing.gamma_p(k, j);
+          coupling_rows_.block(row0, j * nu + off, rows_per_node_, A::nu).noalias() +=
+              a.coupling_x.middleRows(row0, rows_per_node_) * a.condensing.gamma(k, j);
+        }
+      });
+    }
+    H_.template selfadjointView<Eigen::Lower>().rankUpdate(coupling_rows_.transpose());
+    H_.template triangularView<Eigen::StrictlyUpper>() = H_.transpose();
+  }
+
+  /// g(Δx0) and the bounds, for the measured x0: propagates the zero-input
+  /// prediction z (initial change plus the multiple-shooting gaps) and the cost
+  /// slopes along it.
+  void build_gradient_and_bounds(const State& x0, const Vec<double, np>& p0) {
+    Workspace& w = *ws_;
+    w.zp[0] = p0 - w.p[0];
+    TeamT::for_each_agent([&](auto I) {
+      using A = Agent<I>;
+      auto& a = std::get<I>(w.agents);
+      a.z[0] = (x0 - w.x[0]).template segment<A::nx>(TeamT::template x_offset<I>);
+    });
+    for (int k = 0; k < N; ++k) {
+      w.zp[k + 1].noalias() = w.P_p[k] * w.zp[k];
+      w.zp[k + 1] += w.p_defect[k];
+      TeamT::for_each_agent([&](auto I) {
+        auto& a = std::get<I>(w.agents);
+        w.zp[k + 1].noalias() += a.P_x[k] * a.z[k];
+        a.z[k + 1].noalias() = a.A_x[k] * a.z[k];
+        a.z[k + 1] += a.defect[k];
+      });
+    }
+    g_.setZero();
+    TeamT::for_each_agent([&](auto I) {
+      using A = Agent<I>;
+      constexpr int off = TeamT::template u_offset<I>;
+      auto& a = std::get<I>(w.agents);
+      for (int k = 0; k <= N; ++k) {
+        a.slope[k] = a.q[k];
+        a.slope[k].noalias() += a.Q[k] * a.z[k];
+      }
+      a.condensing.add_gradient(a.A_x, a.B_u, a.slope, nu, off, g_);
+      const double wu = a.sqrt_input_weight * a.sqrt_input_weight;
+      for (int j = 0; j < N; ++j)
+        g_.template segment<A::nu>(j * nu + off) += wu * w.u[j].template segment<A::nu>(off);
+    });
+    for (int k = 1; k <= N; ++k) {
+      const int row0 = k * rows_per_node_;
+      update_coupling_residual(k);
+      g_.noalias() += coupling_rows_.middleRows(row0, rows_per_node_).transpose() * coupling_now_;
+    }
+    // Simple bounds on Δu, force rows relaxed to what the rate bounds can reach.
+    TeamT::for_each_agent([&](auto I) {
+      using A = Agent<I>;
+      constexpr int au = A::nu;
+      constexpr int off = TeamT::template u_offset<I>;
+      const auto& a = std::get<I>(w.agents);
+      for (int j = 0; j < N; ++j) {
+        lb_.template segment<au>(j * nu + off) = a.rate_min - w.u[j].template segment<au>(off);
+        ub_.template segment<au>(j * nu + off) = a.rate_max - w.u[j].template segment<au>(off);
+      }
+      Vec<double, au> reach_lo = Vec<double, au>::Zero(), reach_hi = Vec<double, au>::Zero();
+      for (int k = 1; k <= N; ++k) {
+        reach_lo += h_ * lb_.template segment<au>((k - 1) * nu + off);
+        reach_hi += h_ * ub_.template segment<au>((k - 1) * nu + off);
+        const Vec<double, au> gamma = w.x[k].template segment<au>(TeamT::template x_offset<I> + A::ig) +
+                                      a.z[k].template segment<au>(A::ig);
+        for (int r = 0; r < au; ++r) {
+          // γ_k = gamma + Δγ_k with Δγ_k ∈ h Σ_{j<k} [lb_j, ub_j]; keep the row feasible.
+          double lo = a.gamma_min(r) - gamma(r);
+          double hi = a.gamma_max(r) - gamma(r);
+          lo = std::min(lo, reach_hi(r));
+          hi = std::max(hi, reach_lo(r));
+          lbA_((k - 1) * nu + off + r) = lo;
+          ubA_((k - 1) * nu + off + r) = hi;
+        }
+      }
+    });
+  }
+
+  /// coupling_now_ = linearised coupling residual at node k along the zero-input prediction.
+  void update_coupling_residual(int k) {
+    Workspace& w = *ws_;
+    const int row0 = k * rows_per_node_;
+    auto& c = coupling_now_;
+    c = w.coupling_r.segment(row0, rows_per_node_);
+    c.noalias() += w.coupling_p.middleRows(row0, rows_per_node_) * w.zp[k];
+    TeamT::for_each_agent([&](auto I) {
+      auto& a = std::get<I>(w.agents);
+      c.noalias() += a.coupling_x.middleRows(row0, rows_per_node_) * a.z[k];
+    });
+  }
+
+  /// Full step: u += Δu, x += Δx from the linear rollout Δx_k+1 = A Δx_k + B Δu_k + d_k.
+  bool apply_step(const State& x0, const Vec<double, np>& p0) {
+    Workspace& w = *ws_;
+    w.dp[0] = p0 - w.p[0];
+    TeamT::for_each_agent([&](auto I) {
+      auto& a = std::get<I>(w.agents);
+      a.dx[0] = a.z[0];
+    });
+    for (int k = 0; k < N; ++k) {
+      w.dp[k + 1].noalias() = w.P_p[k] * w.dp[k];
+      w.dp[k + 1] += w.p_defect[k];
+      TeamT::for_each_agent([&](auto I) {
+        using A = Agent<I>;
+        constexpr int off = TeamT::template u_offset<I>;
+        auto& a = std::get<I>(w.agents);
+        const Vec<double, A::nu> du = du_.template segment<A::nu>(k * nu + off);
+        w.dp[k + 1].noalias() += a.P_x[k] * a.dx[k];
+        w.dp[k + 1].noalias() += a.P_u[k] * du;
+        a.dx[k + 1].noalias() = a.A_x[k] * a.dx[k];
+        a.dx[k + 1].noalias() += a.B_u[k] * du;
+        a.dx[k + 1] += a.defect[k];
+      });
+    }
+    bool ok = true;
+    for (int k = 0; k <= N; ++k) {
+      TeamT::for_each_agent([&](auto I) {
+        using A = Agent<I>;
+        w.x[k].template segment<A::nx>(TeamT::template x_offset<I>) += std::get<I>(w.agents).dx[k];
+      });
+      w.p[k] += w.dp[k];
+      if (k < N) w.u[k] += du_.template segment<nu>(k * nu);
+      ok = ok && w.x[k].allFinite() && w.p[k].allFinite();
+    }
+    w.x[0] = x0;
+    w.p[0] = p0;
+    normalize_quaternions();
+    return ok;
+  }
+
+  /// u_0 and the force command from the plan's first input, clipped to the bounds.
+  void set_commands_from_plan(const State& x0) {
+    commands_from(x0, ws_->u[0]);
+  }
+
+  void commands_from(const State& x0, const Input& u0) {
+    TeamT::for_each_agent([&](auto I) {
+      using A = Agent<I>;
+      constexpr int au = A::nu;
+      constexpr int off = TeamT::template u_offset<I>;
+      const auto& a = std::get<I>(ws_->agents);
+      const Vec<double, au> rate = u0.template segment<au>(off).cwiseMax(a.rate_min).cwiseMin(a.rate_max);
+      Vec<double, au> gamma = x0.template segment<au>(TeamT::template x_offset<I> + A::ig);
+      if (!gamma.allFinite()) gamma = a.hover;
+      rate_command_.template segment<au>(off) = rate;
+      force_command_.template segment<au>(off) = (gamma + tau_ * rate).cwiseMax(a.gamma_min).cwiseMin(a.gamma_max);
+    });
+  }
+
+  /// The documented fallback: the shifted previous plan's first input if a plan
+  /// exists, else the rates that move the rotor forces towards hover, clipped.
+  NmpcResult fallback(const State& x0, NmpcStatus status, NmpcResult result, Clock::time_point t0) {
+    result.status = status;
+    if (initialized_ && ws_->u[0].allFinite()) {
+      result.source = InputSource::ShiftedPlan;
+      commands_from(x0, ws_->u[0]);
+    } else {
+      result.source = InputSource::Hover;
+      Input u = Input::Zero();
+      TeamT::for_each_agent([&](auto I) {
+        using A = Agent<I>;
+        constexpr int off = TeamT::template u_offset<I>;
+        const auto& a = std::get<I>(ws_->agents);
+        const Vec<double, A::nu> gamma = x0.template segment<A::nu>(TeamT::template x_offset<I> + A::ig);
+        if (gamma.allFinite()) u.template segment<A::nu>(off) = (a.hover - gamma) / tau_;
+      });
+      commands_from(x0, u);
+    }
+    result.feedback_us = micros(t0);
+    return result;
+  }
+
+  TeamT team_;
+  Covariance covariance_;
+  NmpcSettings settings_;
+  double h_;
+  double tau_;
+  int rows_per_node_;
+  std::unique_ptr<Workspace> ws_;
+  ActiveSetQp<> qp_;
+  TargetPrediction target_;
+  std::vector<SphereObstacle> obstacles_;
+  int num_obstacles_ = 0;
+  Eigen::MatrixXd coupling_rows_;     // condensed: wrt Δu
+  Eigen::VectorXd coupling_now_ = Eigen::VectorXd::Zero(rows_per_node_);
+  Eigen::MatrixXd H_, A_;
+  Eigen::VectorXd g_, lb_, ub_, lbA_, ubA_, du_;
+  Input rate_command_, force_command_;
+  NmpcCost cost_{};
+  double last_prepare_us_ = 0, last_linearize_us_ = 0, last_condense_us_ = 0;
+  bool initialized_ = false;
+  bool prepared_ = false;
+  bool pending_shift_ = false;
+};
+
+}  // namespace cotrack

@@ -1,0 +1,208 @@
+// Specification of TrackingNmpc's optimisation (solve/sqp_rti.hpp,
+// solve/condense.hpp, ocp/coupled_step.hpp): the condensed QP's gradient is the
+// gradient of the nonlinear objective (central finite differences of
+// evaluate_cost), the coupled RK4 block sensitivities are the derivatives of the
+// coupled map, repeated SQP iterations reach a KKT point, and the perception term
+// moves a quadrotor the way the thesis reports (section 6.2.1).
+#include <cotrack/math/jacobian.hpp>
+#include <cotrack/model/presets.hpp>
+#include <cotrack/model/target.hpp>
+#include <cotrack/solve/sqp_rti.hpp>
+
+#include "check.hpp"
+
+using namespace cotrack;
+
+using Quad = Multirotor<4>;
+using Solo = Team<Quad>;
+using Duo = HomogeneousTeam<Quad, 2>;
+template class cotrack::TrackingNmpc<Solo, ConstantPosition, 20>;
+template class cotrack::TrackingNmpc<Duo, ConstantPosition, 10>;
+template class cotrack::CoupledStep<Duo, ConstantVelocity>;
+template class cotrack::AgentCondensing<17, 4, 6, 10>;
+
+namespace {
+
+template <int N>
+Mat<double, 3, N + 1> static_target(const Vec3<double>& t) {
+  Mat<double, 3, N + 1> m;
+  for (int k = 0; k <= N; ++k) m.col(k) = t;
+  return m;
+}
+
+/// Reference weights with the horizontal position free, as in section 6.2.1.
+ReferenceWeights free_horizontal() {
+  ReferenceWeights w;
+  w.position = Vec3<double>(0, 0, 0.1);
+  return w;
+}
+
+/// The condensed gradient after the first linearisation (forward-simulated plan,
+/// no gaps, Δx0 = 0) equals ½ ∇ of the nonlinear objective (J = Σ‖r‖², the QP
+/// models ½ J), by central differences in every input.
+template <class TeamT, int N>
+void check_gradient(TeamT team, const typename TrackingNmpc<TeamT, ConstantPosition, N>::State& x0,
+                    PerceptionObjective objective, double tolerance) {
+  NmpcSettings settings;
+  settings.perception = objective;
+  settings.perception_weight = 1e3;
+  settings.avoidance.weight = 10.0;
+  settings.avoidance.agent_distance = 3.0;
+  TrackingNmpc<TeamT, ConstantPosition, N> nmpc(team, ConstantPosition{}, settings);
+  for (int a = 0; a < TeamT::size; ++a) nmpc.set_weights(a, free_horizontal());
+  nmpc.set_target_prediction(static_target<N>(Vec3<double>(0.3, -0.2, 0)));
+  const Mat3<double> P0 = Vec3<double>(2e-3, 3e-3, 1e-2).asDiagonal();
+  nmpc.step(x0, P0);
+  const Eigen::VectorXd g = nmpc.condensed_gradient();
+
+  std::array<Vec<double, TeamT::nu>, N> inputs;
+  for (auto& u : inputs) u.setZero();
+  double worst = 0;
+  const double h = 1e-4;
+  for (int j = 0; j < N * TeamT::nu; ++j) {
+    auto plus = inputs, minus = inputs;
+    plus[j / TeamT::nu](j % TeamT::nu) += h;
+    minus[j / TeamT::nu](j % TeamT::nu) -= h;
+    const double fd = (nmpc.evaluate_cost(x0, P0, plus).total() - nmpc.evaluate_cost(x0, P0, minus).total()) / (2 * h);
+    worst = std::max(worst, std::abs(0.5 * fd - g(j)) / std::max(1e-3, std::abs(g(j))));
+  }
+  std::printf("gradient check (%s, %d agents): worst relative error %.2e, |g| = %.3e\n", to_string(objective),
+              TeamT::size, worst, g.norm());
+  CHECK(g.norm() > 1e-6);  // something to compare
+  CHECK(worst < tolerance);
+}
+
+/// The coupled step's blocks are the Jacobian of the coupled RK4 map.
+void check_coupled_step_sensitivities() {
+  Duo team(presets::thesis_quadrotor(), presets::thesis_quadrotor());
+  KalmanBucy<ConstantVelocity> kb{ConstantVelocity{}};
+  Vec<double, Duo::nx> x = team.hover_state({Vec3<double>(0.8, 0, 2), Vec3<double>(-0.7, 0.2, 1.8)});
+  x.segment<4>(3) = quat_exp<double>(Vec3<double>(0.1, -0.05, 0.2));
+  x.segment<3>(10) = Vec3<double>(0.2, -0.1, 0.3);
+  x.segment<4>(13) += Vec4<double>(0.1, -0.2, 0.05, 0.0);
+  Vec<double, Duo::nu> u;
+  u << 1, -2, 0.5, 3, -1, 0.2, 0.4, -0.3;
+  Mat<double, 6, 6> P = Mat<double, 6, 6>::Identity() * 1e-2;
+  P(0, 3) = P(3, 0) = 2e-3;
+  const Vec<double, 21> p = KalmanBucy<ConstantVelocity>::pack<double>(P);
+  const Vec3<double> t1(0.15, 0.25, 0);
+  const double h = 0.05;
+  using Step = CoupledStep<Duo, ConstantVelocity>;
+  Step::Result r;
+  Step::step(team, kb, x, u, p, t1, h, r);
+  CHECK(r.status == CovarianceStepStatus::Converged);
+
+  // Stack (x, u, p) into one vector and difference the coupled map.
+  constexpr int nz = Duo::nx + Duo::nu + 21;
+  Vec<double, nz> z;
+  z << x, u, p;
+  auto map = [&](const Vec<double, nz>& v) {
+    Step::Result out;
+    Step::step(team, kb, v.head<Duo::nx>(), v.segment<Duo::nu>(Duo::nx), v.tail<21>(), t1, h, out);
+    Vec<double, Duo::nx + 21> y;
+    y << std::get<0>(out.agents).x_next, std::get<1>(out.agents).x_next, out.p_next;
+    return y;
+  };
+  const Mat<double, Duo::nx + 21, nz> J = numeric_jacobian<Duo::nx + 21, nz>(map, z, 1e-6);
+  // Agent 0 rows.
+  const auto& b0 = std::get<0>(r.agents);
+  const auto& b1 = std::get<1>(r.agents);
+  const Mat<double, 17, 17> J00 = J.block<17, 17>(0, 0);
+  const Mat<double, 17, 4> J0u = J.block<17, 4>(0, Duo::nx);
+  CHECK_MATRIX_NEAR(b0.A_x, J00, 1e-6);
+  CHECK_MATRIX_NEAR(b0.B_u, J0u, 1e-6);
+  const Mat<double, 17, 17> J01 = J.block<17, 17>(0, 17);
+  CHECK(J01.norm() < 1e-8);  // agents are decoupled
+  const Mat<double, 17, 17> J11 = J.block<17, 17>(17, 17);
+  CHECK_MATRIX_NEAR(b1.A_x, J11, 1e-6);
+  // Covariance rows: scale-aware, P ~ 1e-2.
+  const Mat<double, 21, 21> Jpp = J.block<21, 21>(Duo::nx, nz - 21);
+  const Mat<double, 21, 17> Jp0 = J.block<21, 17>(Duo::nx, 0);
+  const Mat<double, 21, 17> Jp1 = J.block<21, 17>(Duo::nx, 17);
+  const Mat<double, 21, 4> Jpu1 = J.block<21, 4>(Duo::nx, Duo::nx + 4);
+  CHECK_MATRIX_NEAR(r.P_p, Jpp, 1e-6);
+  CHECK_MATRIX_NEAR(b0.P_x, Jp0, 1e-7);
+  CHECK_MATRIX_NEAR(b1.P_x, Jp1, 1e-7);
+  CHECK_MATRIX_NEAR(b1.P_u, Jpu1, 1e-9);
+  CHECK(b0.P_x.norm() > 1e-6);  // the camera information does couple
+}
+
+/// Repeated SQP iterations from a fixed state converge to a KKT point: the
+/// final step vanishes, so the QP's stationarity g + Aᵀλ + μ = -H Δu → 0.
+template <class TeamT>
+void check_kkt(TeamT team, const typename TrackingNmpc<TeamT, ConstantPosition, 20>::State& x0) {
+  NmpcSettings settings;
+  settings.sqp_iterations = 40;
+  settings.perception_weight = 100;
+  TrackingNmpc<TeamT, ConstantPosition, 20> nmpc(team, ConstantPosition{}, settings);
+  for (int a = 0; a < TeamT::size; ++a) nmpc.set_weights(a, free_horizontal());
+  nmpc.set_target_prediction(static_target<20>(Vec3<double>(0.4, 0.1, 0)));
+  const Mat3<double> P0 = Mat3<double>::Identity() * 5e-3;
+  const NmpcResult r = nmpc.step(x0, P0);
+  CHECK(r.status == NmpcStatus::Ok);
+  const Eigen::VectorXd Hdu = nmpc.qp_hessian() * nmpc.last_step();
+  const double kkt = Hdu.norm() / std::max(1.0, nmpc.condensed_gradient().norm());
+  std::printf("KKT after %d SQP iterations (%d agents): relative residual %.2e, last |du| %.2e\n",
+              r.sqp_iterations, TeamT::size, kkt, r.step_norm);
+  CHECK(kkt < 1e-6);
+  // A converged plan also has (numerically) no multiple-shooting gaps left: the
+  // planned states are the simulation of the planned inputs.
+  const NmpcCost planned = nmpc.evaluate_cost(x0, P0, nmpc.planned_inputs());
+  CHECK_NEAR(planned.total(), r.cost.total(), 1e-6 * std::max(1.0, r.cost.total()));
+}
+
+/// Section 6.2.1: perception on, static target, height reference 2 m, horizontal
+/// references free: the predicted trajectory heads for the point above the target.
+void check_perception_pulls_towards_target() {
+  NmpcSettings settings;
+  settings.perception_weight = 100;
+  settings.sqp_iterations = 5;
+  // With constant variances a single camera's tr P does not depend on where it
+  // looks from (tr Λ^{-1/2} is rotation invariant); the pull towards the point
+  // above the target comes from the variances growing with distance.
+  Solo solo(presets::thesis_quadrotor());
+  solo.cameras[0].variance_growth = 1.0;
+  TrackingNmpc<Solo, ConstantPosition, 20> nmpc(solo, ConstantPosition{}, settings);
+  nmpc.set_weights(0, free_horizontal());
+  AgentReference ref;
+  ref.position = Vec3<double>(1.0, 0.5, 2.0);
+  nmpc.set_reference(0, ref);
+  nmpc.set_target_prediction(static_target<20>(Vec3<double>::Zero()));
+  const Vec<double, 17> x0 = presets::thesis_quadrotor().hover_state(Vec3<double>(1.0, 0.5, 2.0));
+  const NmpcResult r = nmpc.step(x0, Mat3<double>::Identity() * 2e-3);
+  CHECK(r.status == NmpcStatus::Ok);
+  const Vec3<double> start = x0.head<3>();
+  const Vec3<double> end = nmpc.planned_states()[20].head<3>();
+  const double before = start.head<2>().norm(), after = end.head<2>().norm();
+  std::printf("perception: horizontal distance to target %.3f m -> %.3f m over the horizon\n", before, after);
+  CHECK(after < before - 0.01);
+  // Perception off: the same quadrotor holds its position.
+  nmpc.set_perception(PerceptionObjective::None, 0);
+  nmpc.reset();
+  nmpc.step(x0, Mat3<double>::Identity() * 2e-3);
+  CHECK((nmpc.planned_states()[20].head<3>() - start).norm() < 1e-3);
+}
+
+}  // namespace
+
+int main() {
+  check_coupled_step_sensitivities();
+
+  const Quad quad = presets::thesis_quadrotor();
+  Vec<double, 17> x1 = quad.hover_state(Vec3<double>(0.9, -0.4, 1.8));
+  x1.segment<4>(3) = quat_exp<double>(Vec3<double>(0.05, -0.08, 0.3));
+  x1.segment<3>(7) = Vec3<double>(0.2, 0.1, -0.1);
+  check_gradient<Solo, 20>(Solo(quad), x1, PerceptionObjective::TraceP, 2e-4);
+  check_gradient<Solo, 20>(Solo(quad), x1, PerceptionObjective::DeterminantP, 2e-4);
+  check_gradient<Solo, 20>(Solo(quad), x1, PerceptionObjective::TraceR, 2e-4);
+
+  Duo duo(quad, quad);
+  Vec<double, 34> x2 = duo.hover_state({Vec3<double>(0.9, -0.4, 1.8), Vec3<double>(-0.6, 0.7, 2.1)});
+  x2.segment<3>(17 + 7) = Vec3<double>(-0.1, 0.2, 0.0);
+  check_gradient<Duo, 10>(duo, x2, PerceptionObjective::TraceP, 2e-4);
+
+  check_kkt<Solo>(Solo(quad), x1);
+  check_kkt<Duo>(duo, x2);
+  check_perception_pulls_towards_target();
+  return cotrack_test::report("tracking_nmpc");
+}
