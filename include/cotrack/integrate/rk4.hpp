@@ -17,10 +17,12 @@
 // Quaternions (a decision): RK4 is generic and does not renormalise, so the
 // map stays smooth and its sensitivities exact. For q̇ = ½ q ⊗ [0; ω] with ω
 // constant the norm shrinks by (h|ω|/2)⁶/144 per step (2.5e-8 over a 1 s
-// horizon at 50 ms steps for |ω| = 3 rad/s); with ω changing fast (a tumbling
-// asymmetric body, ω̇ ≈ 20 rad/s²) it is about 1e-6. Both are measured in
-// tests/rk4_test.cpp, the quadrotor's in tests/rk4_cvode_test.cpp. Simulators
-// that integrate for a long time renormalise the quaternion after each step.
+// horizon at 50 ms steps for |ω| = 3 rad/s); with ω changing, RK4's O(h⁵)
+// local error also has a component along q: about 1e-6 for a tumbling rigid
+// body and 5e-6 for the thesis quadrotor rocking at up to 2 rad/s (ω̇ up to
+// ~10 rad/s²), over 1 s at 50 ms (tests/rk4_test.cpp, tests/rk4_cvode_test.cpp).
+// Simulators that integrate for a long time renormalise the quaternion after
+// each step (the model's offsets say where it is).
 //
 // Neither step allocates on the heap; sensitivities are computed only when
 // asked for (the overload with output arguments).
@@ -32,6 +34,31 @@
 #include "cotrack/model/concepts.hpp"
 
 namespace cotrack {
+
+/// f(x, u) and its Jacobians A = ∂f/∂x, B = ∂f/∂u: model.linearize(x, u) if the
+/// model is AnalyticallyLinearizable, else one forward-mode evaluation of
+/// model.dynamics on Dual<double, nx + nu>.
+template <DynamicModel M>
+Linearization<M::nx, M::nu> linearize_model(const M& model, const Vec<double, M::nx>& x, const Vec<double, M::nu>& u) {
+  if constexpr (AnalyticallyLinearizable<M>) {
+    return model.linearize(x, u);
+  } else {
+    constexpr int nx = M::nx, nu = M::nu;
+    using D = Dual<double, nx + nu>;
+    Vec<D, nx> xd;
+    Vec<D, nu> ud;
+    for (int i = 0; i < nx; ++i) xd(i) = D::variable(x(i), i);
+    for (int i = 0; i < nu; ++i) ud(i) = D::variable(u(i), nx + i);
+    const Vec<D, nx> fd = model.template dynamics<D>(xd, ud);
+    Linearization<nx, nu> lin;
+    for (int r = 0; r < nx; ++r) {
+      lin.f(r) = fd(r).a;
+      lin.A.row(r) = fd(r).d.template head<nx>().transpose();
+      lin.B.row(r) = fd(r).d.template tail<nu>().transpose();
+    }
+    return lin;
+  }
+}
 
 /// Fixed-step RK4 integrator holding the model by value; `substeps` RK4 steps
 /// of dt/substeps make one call to step().
@@ -101,26 +128,8 @@ class Rk4 {
     return xk;
   }
 
-  /// Value and Jacobians of ẋ = f(x, u) at one point, analytic if available.
-  Linearization<nx, nu> linearize(const State& x, const Input& u) const {
-    if constexpr (AnalyticallyLinearizable<M>) {
-      return model.linearize(x, u);
-    } else {
-      using D = Dual<double, nx + nu>;
-      Vec<D, nx> xd;
-      Vec<D, nu> ud;
-      for (int i = 0; i < nx; ++i) xd(i) = D::variable(x(i), i);
-      for (int i = 0; i < nu; ++i) ud(i) = D::variable(u(i), nx + i);
-      const Vec<D, nx> fd = model.template dynamics<D>(xd, ud);
-      Linearization<nx, nu> lin;
-      for (int r = 0; r < nx; ++r) {
-        lin.f(r) = fd(r).a;
-        lin.A.row(r) = fd(r).d.template head<nx>().transpose();
-        lin.B.row(r) = fd(r).d.template tail<nu>().transpose();
-      }
-      return lin;
-    }
-  }
+  /// Value and Jacobians of ẋ = f(x, u) at one point: linearize_model(model, x, u).
+  Linearization<nx, nu> linearize(const State& x, const Input& u) const { return linearize_model(model, x, u); }
 
  private:
   // ∂(·)/∂[x; u], nx x (nx + nu).
