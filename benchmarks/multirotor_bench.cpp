@@ -97,10 +97,11 @@ void BM_CameraInformation(benchmark::State& st) {
   }
 }
 
-// Information with derivatives w.r.t. one quadrotor state and the 6 entries of
-// a constant-position covariance, the size it has inside the NMPC's covariance ODE.
+// Information on Duals: N = 7 seeds (p, q) only, as ocp/coupled_step.hpp does;
+// N = 23 seeds a whole quadrotor state plus a constant-position covariance.
+template <int N>
 void BM_CameraInformationDual(benchmark::State& st) {
-  using D = Dual<double, 17 + 6>;
+  using D = Dual<double, N>;
   const Camera cam;
   Vec3<D> p, t;
   Vec4<D> q;
@@ -136,5 +137,6 @@ BENCHMARK_TEMPLATE(BM_Dynamics, 6);
 BENCHMARK_TEMPLATE(BM_Linearize, 6);
 BENCHMARK_TEMPLATE(BM_AdJacobian, 6);
 BENCHMARK(BM_CameraInformation);
-BENCHMARK(BM_CameraInformationDual);
+BENCHMARK_TEMPLATE(BM_CameraInformationDual, 7);
+BENCHMARK_TEMPLATE(BM_CameraInformationDual, 23);
 BENCHMARK(BM_CameraInformationDerivatives);
