@@ -6,6 +6,7 @@
 //   inertia) the sensitivities match central finite differences of the RK4 map,
 //   the analytic-Jacobian path equals the AD path, and both equal AD of the
 //   whole map (step_generic on Duals);
+// - the same on the thesis quadrotor (analytic linearize() path vs AD path);
 // - substeps chain correctly; an autonomous (nu = 0) model works;
 // - the quaternion-norm drift over a 1 s horizon at 50 ms is measured and bounded
 //   (RK4 does not renormalise, by design);
@@ -13,6 +14,7 @@
 #include <cotrack/integrate/rk4.hpp>
 #include <cotrack/math/jacobian.hpp>
 #include <cotrack/math/quaternion.hpp>
+#include <cotrack/model/presets.hpp>
 
 #include <Eigen/LU>
 
@@ -93,12 +95,25 @@ static_assert(DynamicModel<RigidBody> && !AnalyticallyLinearizable<RigidBody>);
 static_assert(AnalyticallyLinearizable<RigidBodyAnalytic>);
 static_assert(DynamicModel<FreeOscillator>);
 
+// The thesis quadrotor without its analytic linearize(), to force the AD path.
+struct QuadrotorAD {
+  static constexpr int nx = Multirotor<4>::nx, nu = Multirotor<4>::nu;
+  Multirotor<4> quad = presets::thesis_quadrotor();
+  template <class S>
+  Vec<S, nx> dynamics(const Vec<S, nx>& x, const Vec<S, nu>& u) const {
+    return quad.dynamics<S>(x, u);
+  }
+};
+static_assert(!AnalyticallyLinearizable<QuadrotorAD> && AnalyticallyLinearizable<Multirotor<4>>);
+
 }  // namespace
 
 template class cotrack::Rk4<Oscillator>;
 template class cotrack::Rk4<FreeOscillator>;
 template class cotrack::Rk4<RigidBody>;
 template class cotrack::Rk4<RigidBodyAnalytic>;
+template class cotrack::Rk4<QuadrotorAD>;
+template class cotrack::Rk4<Multirotor<4>>;
 
 namespace {
 
@@ -222,6 +237,37 @@ void test_rigid_body_sensitivities() {
   }
 }
 
+// The thesis quadrotor: the analytic-Jacobian path and the AD path give the
+// same discrete-map sensitivities, and both match central differences.
+void test_quadrotor_sensitivities() {
+  constexpr int nx = Multirotor<4>::nx;
+  const Multirotor<4> quad = presets::thesis_quadrotor();
+  const Rk4<Multirotor<4>> an(quad);
+  const Rk4<QuadrotorAD> ad(QuadrotorAD{quad});
+  std::mt19937 rng(17);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int trial = 0; trial < 5; ++trial) {
+    Vec<double, nx> x = quad.hover_state(Vec3<double>(n(rng), n(rng), 1.0 + n(rng)));
+    x.segment<4>(Multirotor<4>::iq) = quat_normalized<double>(Vec4<double>(3.0 + n(rng), n(rng), n(rng), n(rng)));
+    x.segment<3>(Multirotor<4>::iv) = Vec3<double>(n(rng), n(rng), n(rng));
+    x.segment<3>(Multirotor<4>::iw) = Vec3<double>(n(rng), n(rng), n(rng));
+    x.segment<4>(Multirotor<4>::ig).array() += 0.3 * Vec<double, 4>(n(rng), n(rng), n(rng), n(rng)).array();
+    const Vec<double, 4> u(2 * n(rng), 2 * n(rng), 2 * n(rng), 2 * n(rng));
+    const double dt = 0.05;
+    Mat<double, nx, nx> dx_an, dx_ad;
+    Mat<double, nx, 4> du_an, du_ad;
+    const Vec<double, nx> xa = an.step(x, u, dt, dx_an, du_an);
+    const Vec<double, nx> xd = ad.step(x, u, dt, dx_ad, du_ad);
+    CHECK_MATRIX_NEAR(xa, xd, 1e-13);
+    CHECK_MATRIX_NEAR(dx_an, dx_ad, 1e-11);
+    CHECK_MATRIX_NEAR(du_an, du_ad, 1e-11);
+    const auto map_x = [&](const Vec<double, nx>& xx) { return an.step(xx, u, dt); };
+    const auto map_u = [&](const Vec<double, 4>& uu) { return an.step(x, uu, dt); };
+    CHECK(cotrack_test::max_fd_error(map_x, x, dx_an, 1e-6) < 1e-7);
+    CHECK(cotrack_test::max_fd_error(map_u, u, du_an, 1e-6) < 1e-7);
+  }
+}
+
 void test_substeps_chain() {
   const Rk4<RigidBody> one(RigidBody{}, 1), four(RigidBody{}, 4);
   CHECK(four.substeps() == 4);
@@ -290,11 +336,17 @@ void test_no_allocation() {
   const Vec<double, 3> u(0.01, 0.0, 0.0);
   Mat<double, 7, 7> dx;
   Mat<double, 7, 3> du;
+  const Rk4<Multirotor<4>> quad(presets::thesis_quadrotor());
+  const Vec<double, 17> xq = quad.model.hover_state(Vec3<double>(0, 0, 1));
+  Mat<double, 17, 17> dxq;
+  Mat<double, 17, 4> duq;
   cotrack_test::AllocationCounter counter;
   Vec<double, 7> y = ad.step(x, u, 0.05);
   y += ad.step(x, u, 0.05, dx, du);
   y += an.step(x, u, 0.05, dx, du);
+  const Vec<double, 17> yq = quad.step(xq, Vec<double, 4>::Constant(0.1), 0.05, dxq, duq);
   CHECK(counter.allocations() == 0);
+  CHECK(yq.allFinite());
   CHECK(y.allFinite());
 }
 
@@ -304,6 +356,7 @@ int main() {
   test_linear_oscillator();
   test_autonomous();
   test_rigid_body_sensitivities();
+  test_quadrotor_sensitivities();
   test_substeps_chain();
   test_quaternion_drift();
   test_no_allocation();
