@@ -1,0 +1,751 @@
+#pragma once
+// Dense, strictly convex QP solver with warm start, for the condensed NMPC QP
+//
+//   min_x ½ xᵀ H x + gᵀ x   s.t.  lb ≤ x ≤ ub,  lbA ≤ A x ≤ ubA.
+//
+// Method: dual active set (Goldfarb & Idnani, "A numerically stable dual method
+// for solving strictly convex quadratic programs", Math. Prog. 27, 1983), in the
+// form of DAQP (Arnström, Bemporad & Axehill, "A dual active-set solver for
+// embedded quadratic programming using recursive LDLᵀ updates", IEEE TAC 67(8),
+// 2022). With H = L Lᵀ and u = Lᵀ x + L⁻¹ g the QP becomes a least-distance
+// problem min ½‖u‖² s.t. m_kᵀ u ≤ d_k, m_k = L⁻¹ c_k; the dual iterates are
+// multipliers λ ≥ 0 on a working set W, u = -N_W λ, and the only factorisation
+// kept is LDLᵀ of the working set's Gram matrix N_Wᵀ N_W (size |W|).
+//
+// Why this method for cotrack's NMPC:
+// - It needs no feasible starting point: the unconstrained minimiser x₀ = -H⁻¹g
+//   is the start, and each step adds the constraint that is most violated,
+//   measured as distance in the u-space ((c_kᵀx - b_k)/‖m_k‖), which is what
+//   halves the iteration count on the reference QPs compared with raw violations.
+// - A Gauss-Newton Hessian changes every control step, so every solve pays one
+//   Cholesky factorisation (n³/6 multiply-adds) anyway; a primal method such as
+//   qpOASES would also have to rebuild its null-space factorisation. Here a warm
+//   start only rebuilds the small |W| x |W| Gram factor.
+// - Simple bounds cost nothing extra: their normals are unit vectors, so
+//   m_i = L⁻¹ e_i is a forward substitution on the trailing (n-i) block, their
+//   values are the entries of x (no matrix product in the pricing), and Gram
+//   products with them skip the leading i zeros.
+// - Normals m_k are computed lazily, only for constraints that are ever violated
+//   or in the working set, and kept until H or A change; `resolve_same_matrices`
+//   reuses the Cholesky factor, those normals and the Gram factor outright.
+// - Degeneracy is handled as in DAQP: a constraint whose normal lies in the span
+//   of the working set (duplicate or dependent rows) is added after the
+//   multipliers are moved along the null direction until one working-set member
+//   leaves; if none can leave, the problem is infeasible (a Farkas certificate).
+//   Equality rows (lbA = ubA) and fixed variables (lb = ub) enter first and never
+//   leave; their multipliers may take either sign.
+//
+// Invariants between steps: λ ≥ 0 on the inequalities of W, the columns of N_W
+// are linearly independent (Gram pivots > singular_tolerance), and the dual
+// objective -½‖N_W λ‖² - e_Wᵀ λ never decreases.
+//
+// Sign convention of the multipliers (original units): H x + g + z_b + Aᵀ z_A = 0
+// with z > 0 where an upper bound is active, z < 0 where a lower bound is, 0 else.
+
+#include "cotrack/solve/detail/dense_cholesky.hpp"
+#include "cotrack/solve/detail/gram_ldl.hpp"
+#include "cotrack/solve/detail/qp_storage.hpp"
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace cotrack {
+
+/// Bounds with |b| ≥ kQpInfinity (or ±inf) are absent.
+inline constexpr double kQpInfinity = 1e20;
+
+/// Settings of ActiveSetQp, validated once by its constructor.
+struct QpSettings {
+  /// Most active-set changes (additions plus removals of a constraint) in one
+  /// solve; when reached, the solve returns MaxIterations with its last iterate.
+  /// The warm-start rebuild of a given working set is not counted. Default 10000.
+  int max_iterations = 10000;
+  /// A constraint is violated when it exceeds its bound by more than
+  /// primal_tolerance x (its row's largest |coefficient|; 1 for a simple bound),
+  /// i.e. by more than primal_tolerance in the units of x. Default 1e-9.
+  double primal_tolerance = 1e-9;
+  /// A working-set inequality leaves when its (scaled) multiplier λ_k ‖L⁻¹c_k‖
+  /// would drop below -dual_tolerance. Default 1e-12.
+  double dual_tolerance = 1e-12;
+  /// When H is not numerically positive definite (a Cholesky pivot below
+  /// pivot_tolerance · max(1, max_i H_ii)), the solver factors
+  /// H + ε I with ε = hessian_regularization · max(1, max_i H_ii) instead and
+  /// removes the bias by proximal-point iterations: it re-solves (warm, same
+  /// factorisation) with g - ε x_k until the original QP's stationarity
+  /// residual ε ‖x_{k+1} - x_k‖∞ is at most 1e-3 · primal_tolerance ·
+  /// max(1, ‖g‖∞), so the result solves the positive semi-definite QP itself.
+  /// 0 disables this: such an H then gives
+  /// NumericalFailure. Default 1e-7: a larger ε conditions the factorisation
+  /// better but needs more proximal iterations.
+  double hessian_regularization = 1e-7;
+  /// Most proximal-point re-solves for a positive semi-definite H; if they do
+  /// not settle, the status is MaxIterations. Default 200.
+  int max_proximal_iterations = 200;
+  /// Relative Cholesky pivot size below which H counts as singular. Default 1e-13.
+  double pivot_tolerance = 1e-13;
+  /// A new constraint whose unit normal (in the transformed space) has squared
+  /// distance below this from the span of the working set counts as linearly
+  /// dependent on it. Default 1e-12.
+  double singular_tolerance = 1e-12;
+
+  /// nullptr if every field is valid, else a message naming the bad field.
+  const char* validate() const {
+    if (max_iterations < 0) return "QpSettings: max_iterations must be >= 0";
+    if (max_proximal_iterations < 0) return "QpSettings: max_proximal_iterations must be >= 0";
+    if (!(primal_tolerance > 0.0) || !std::isfinite(primal_tolerance))
+      return "QpSettings: primal_tolerance must be positive and finite";
+    if (!(dual_tolerance > 0.0) || !std::isfinite(dual_tolerance))
+      return "QpSettings: dual_tolerance must be positive and finite";
+    if (!(hessian_regularization >= 0.0) || !std::isfinite(hessian_regularization))
+      return "QpSettings: hessian_regularization must be >= 0 and finite";
+    if (!(pivot_tolerance > 0.0) || !(pivot_tolerance < 1.0))
+      return "QpSettings: pivot_tolerance must lie in (0, 1)";
+    if (!(singular_tolerance > 0.0) || !(singular_tolerance < 1.0))
+      return "QpSettings: singular_tolerance must lie in (0, 1)";
+    return nullptr;
+  }
+};
+
+/// Outcome of a solve.
+enum class QpStatus {
+  Solved,            ///< KKT conditions hold within the tolerances.
+  MaxIterations,     ///< Iteration cap reached; solution() is the last dual iterate.
+  Infeasible,        ///< The constraints admit no x (incl. lb > ub); solution() is the last iterate.
+  NumericalFailure,  ///< H is indefinite even after regularisation, or the data produce NaN.
+  InvalidInput,      ///< Wrong sizes, NaN/inf in H, g or A, NaN bounds, or no matrices to reuse.
+};
+
+/// Human-readable name of a status.
+inline const char* to_string(QpStatus s) {
+  switch (s) {
+    case QpStatus::Solved: return "Solved";
+    case QpStatus::MaxIterations: return "MaxIterations";
+    case QpStatus::Infeasible: return "Infeasible";
+    case QpStatus::NumericalFailure: return "NumericalFailure";
+    case QpStatus::InvalidInput: return "InvalidInput";
+  }
+  return "Unknown";
+}
+
+/// What a solve did and how well the result satisfies the KKT conditions
+/// (residuals in original units, with the original H, computed after the solve).
+struct QpInfo {
+  QpStatus status = QpStatus::InvalidInput;
+  int iterations = 0;                     ///< active-set changes (adds + removes)
+  double objective = 0.0;                 ///< ½ xᵀ H x + gᵀ x
+  double stationarity_residual = 0.0;     ///< ‖H x + g + z_b + Aᵀ z_A‖∞
+  double primal_residual = 0.0;           ///< largest bound or row violation (constraint units)
+  double dual_residual = 0.0;             ///< largest wrong-signed multiplier
+  double complementarity_residual = 0.0;  ///< largest |z_k| · distance of c_kᵀx to its active bound
+  int active_bounds = 0;                  ///< simple bounds in the final working set
+  int active_rows = 0;                    ///< general rows in the final working set
+};
+
+/// Dense dual active-set QP solver (see the file comment for the method).
+/// NV, NC: compile-time numbers of variables and general rows, or Eigen::Dynamic;
+/// matrices too large for the stack are heap-allocated once, in the constructor.
+/// solve() and resolve_same_matrices() never allocate and never throw.
+template <int NV = Eigen::Dynamic, int NC = Eigen::Dynamic>
+class ActiveSetQp {
+  static constexpr int NT = detail::qp_size_sum(NV, NC);
+
+ public:
+  using Vector = Eigen::Matrix<double, NV, 1>;     ///< one entry per variable
+  using RowVector = Eigen::Matrix<double, detail::qp_vector_size(NC), 1>;  ///< one entry per general row
+  /// Per constraint (n bounds first, then m rows): +1 upper side in the working
+  /// set, -1 lower side, 0 not in it.
+  using StateVector = Eigen::Matrix<int, NT, 1>;
+
+  /// Allocates all storage for n variables and m general rows. Throws
+  /// std::invalid_argument on bad settings or sizes (n ≥ 1, m ≥ 0, and equal to
+  /// NV, NC where those are fixed). Construction is the only place that throws.
+  explicit ActiveSetQp(int n = NV, int m = NC, const QpSettings& settings = {})
+      : n_(check_n(n)),
+        m_(check_m(m)),
+        settings_(checked(settings)),
+        h_(n, n),
+        l_(n, n),
+        a_(m, n),
+        mcache_(n, n + m),
+        kcache_(n + m, n + m),
+        kw_(n + m, n),
+        ldl_(n),
+        g_(n),
+        gq_(n),
+        prev_(n),
+        x0_(n),
+        x_(n),
+        work_(n),
+        lam_(n),
+        lamstar_(n),
+        zb_(n),
+        zr_(m),
+        lo_(n + m),
+        hi_(n + m),
+        v0_(n + m),
+        v_(n + m),
+        mnorm_(n + m),
+        scale_(n + m),
+        cached_(n + m),
+        kcached_(n + m),
+        state_(n + m),
+        ws_(n),
+        user_state_(n + m),
+        cand_(n + m),
+        cand_side_(n + m),
+        cand_lam_(n + m) {
+    h_.setZero();
+    l_.setZero();
+    a_.setZero();
+    mcache_.setZero();
+    kcache_.setZero();
+    kw_.setZero();
+    g_.setZero();
+    gq_.setZero();
+    prev_.setZero();
+    x0_.setZero();
+    x_.setZero();
+    work_.setZero();
+    lam_.setZero();
+    lamstar_.setZero();
+    zb_.setZero();
+    lo_.setZero();
+    hi_.setZero();
+    zr_.setZero();
+    v0_.setZero();
+    v_.setZero();
+    mnorm_.setOnes();
+    scale_.setOnes();
+    cached_.setZero();
+    kcached_.setZero();
+    state_.setZero();
+    ws_.setZero();
+    user_state_.setZero();
+    cand_.setZero();
+    cand_side_.setZero();
+    cand_lam_.setZero();
+  }
+
+  /// Solves the QP with new H (symmetric; only its lower triangle is read) and A.
+  /// ±kQpInfinity or ±inf mean no bound; lb = ub and lbA = ubA are equalities.
+  /// Warm-starts from the working set left by the previous solve (or given with
+  /// set_working_set); cold on the first call and after reset().
+  QpInfo solve(const Eigen::Ref<const Eigen::MatrixXd>& H, const Eigen::Ref<const Eigen::VectorXd>& g,
+               const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& lb,
+               const Eigen::Ref<const Eigen::VectorXd>& ub, const Eigen::Ref<const Eigen::VectorXd>& lbA,
+               const Eigen::Ref<const Eigen::VectorXd>& ubA) noexcept {
+    matrices_valid_ = false;
+    if (H.rows() != n_ || H.cols() != n_ || A.rows() != m_ || (m_ > 0 && A.cols() != n_))
+      return fail(QpStatus::InvalidInput);
+    if (!H.allFinite() || !A.allFinite()) return fail(QpStatus::InvalidInput);
+    h_ = H;
+    a_ = A;
+    if (!factorize()) return fail(QpStatus::NumericalFailure);
+    for (int r = 0; r < m_; ++r) {
+      const double s = a_.row(r).cwiseAbs().maxCoeff();
+      scale_(n_ + r) = s > 0.0 ? s : 1.0;
+    }
+    cached_.setZero();
+    kcached_.setZero();
+    matrices_valid_ = true;
+    const QpStatus data = load_vectors(g, lb, ub, lbA, ubA);
+    if (data != QpStatus::Solved) return fail(data);
+    rebuild_working_set();
+    return run_proximal();
+  }
+
+  /// Same as solve() for new g and bounds, with H and A declared identical to
+  /// the previous solve's: the Cholesky factor, the transformed normals and the
+  /// working set's Gram factor are reused, so a warm re-solve costs O(n² + mn)
+  /// per active-set change and nothing else. InvalidInput if there was no
+  /// successful factorisation before.
+  QpInfo resolve_same_matrices(const Eigen::Ref<const Eigen::VectorXd>& g,
+                               const Eigen::Ref<const Eigen::VectorXd>& lb,
+                               const Eigen::Ref<const Eigen::VectorXd>& ub,
+                               const Eigen::Ref<const Eigen::VectorXd>& lbA,
+                               const Eigen::Ref<const Eigen::VectorXd>& ubA) noexcept {
+    if (!matrices_valid_) return fail(QpStatus::InvalidInput);
+    const QpStatus data = load_vectors(g, lb, ub, lbA, ubA);
+    if (data != QpStatus::Solved) return fail(data);
+    if (user_set_ || ldl_.size() != working_set_size()) {
+      rebuild_working_set();
+    } else {
+      refresh_working_set();
+    }
+    return run_proximal();
+  }
+
+  /// Forgets the working set: the next solve starts cold.
+  void reset() noexcept {
+    clear_working_set();
+    user_set_ = false;
+  }
+
+  /// The last solution (or best iterate, see QpStatus).
+  const Vector& solution() const noexcept { return x_; }
+  /// Multipliers of the simple bounds (sign convention in the file comment).
+  const Vector& bound_multipliers() const noexcept { return zb_; }
+  /// Multipliers of the general rows.
+  const RowVector& row_multipliers() const noexcept { return zr_; }
+  /// The working set after the last solve, per constraint (bounds, then rows).
+  const StateVector& working_set() const noexcept { return state_; }
+
+  /// Sets the working set the next solve starts from (same layout as
+  /// working_set(): +1 upper, -1 lower, 0 inactive). Entries whose bound is
+  /// infinite, and members linearly dependent on earlier ones, are dropped then.
+  /// Returns false (and changes nothing) if the size is wrong.
+  bool set_working_set(const Eigen::Ref<const Eigen::VectorXi>& state) noexcept {
+    if (state.size() != n_ + m_) return false;
+    for (int k = 0; k < n_ + m_; ++k) user_state_(k) = state(k) > 0 ? 1 : (state(k) < 0 ? -1 : 0);
+    user_set_ = true;
+    return true;
+  }
+
+  int num_variables() const noexcept { return n_; }
+  int num_constraints() const noexcept { return m_; }
+  const QpSettings& settings() const noexcept { return settings_; }
+  /// True if the last factorisation had to regularise H.
+  bool hessian_was_regularized() const noexcept { return regularized_; }
+
+ private:
+  using MatNN = detail::QpMatrix<NV, NV>;
+  using MatMN = detail::QpMatrix<NC, NV>;
+  using MatNT = detail::QpMatrix<NV, NT>;
+  using MatTT = detail::QpMatrix<NT, NT>;
+  using MatTN = detail::QpMatrix<NT, NV>;
+  using TotalVector = Eigen::Matrix<double, NT, 1>;
+  using TotalInts = Eigen::Matrix<int, NT, 1>;
+  using IndexVector = Eigen::Matrix<int, NV, 1>;
+
+  static int check_n(int n) {
+    if (n < 1) throw std::invalid_argument("ActiveSetQp: the number of variables must be >= 1");
+    if (NV != Eigen::Dynamic && n != NV)
+      throw std::invalid_argument("ActiveSetQp: n differs from the compile-time size NV");
+    return n;
+  }
+  static int check_m(int m) {
+    if (m < 0) throw std::invalid_argument("ActiveSetQp: the number of rows must be >= 0");
+    if (NC != Eigen::Dynamic && m != NC)
+      throw std::invalid_argument("ActiveSetQp: m differs from the compile-time size NC");
+    return m;
+  }
+  static QpSettings checked(const QpSettings& s) {
+    if (const char* msg = s.validate()) throw std::invalid_argument(msg);
+    return s;
+  }
+
+  static bool finite_bound(double b) noexcept { return std::abs(b) < kQpInfinity; }
+  bool is_equality(int k) const noexcept { return lo_(k) == hi_(k); }
+  double bound_of(int k, int side) const noexcept { return side > 0 ? hi_(k) : lo_(k); }
+  int working_set_size() const noexcept { return q_; }
+
+  // ---- setup ---------------------------------------------------------------
+
+  // L Lᵀ = H (or H + εI); false if that fails too.
+  bool factorize() noexcept {
+    const double dmax = std::max(1.0, h_.diagonal().cwiseAbs().maxCoeff());
+    l_ = h_;
+    regularized_ = false;
+    eps_ = 0.0;
+    if (detail::cholesky_in_place(l_, settings_.pivot_tolerance * dmax) < 0) return true;
+    if (settings_.hessian_regularization <= 0.0) return false;
+    eps_ = settings_.hessian_regularization * dmax;
+    l_ = h_;
+    l_.diagonal().array() += eps_;
+    regularized_ = true;
+    return detail::cholesky_in_place(l_, settings_.pivot_tolerance * eps_) < 0;
+  }
+
+  // Copies g and the bounds, checks them, and computes x₀ = -H⁻¹g and the
+  // constraint values v₀ there.
+  QpStatus load_vectors(const Eigen::Ref<const Eigen::VectorXd>& g, const Eigen::Ref<const Eigen::VectorXd>& lb,
+                        const Eigen::Ref<const Eigen::VectorXd>& ub, const Eigen::Ref<const Eigen::VectorXd>& lbA,
+                        const Eigen::Ref<const Eigen::VectorXd>& ubA) noexcept {
+    if (g.size() != n_ || lb.size() != n_ || ub.size() != n_ || lbA.size() != m_ || ubA.size() != m_)
+      return QpStatus::InvalidInput;
+    if (!g.allFinite()) return QpStatus::InvalidInput;
+    g_ = g;
+    gq_ = g;
+    lo_.head(n_) = lb;
+    hi_.head(n_) = ub;
+    lo_.tail(m_) = lbA;
+    hi_.tail(m_) = ubA;
+    bool infeasible = false;
+    for (int k = 0; k < n_ + m_; ++k) {
+      const double lo = lo_(k), hi = hi_(k);
+      if (std::isnan(lo) || std::isnan(hi) || lo >= kQpInfinity || hi <= -kQpInfinity) return QpStatus::InvalidInput;
+      if (lo > hi) infeasible = true;
+    }
+    if (!unconstrained_minimizer()) return QpStatus::NumericalFailure;
+    return infeasible ? QpStatus::Infeasible : QpStatus::Solved;
+  }
+
+  // x₀ = -(L Lᵀ)⁻¹ gq and v₀ = [x₀; A x₀]; false if not finite.
+  bool unconstrained_minimizer() noexcept {
+    x0_ = -gq_;
+    detail::lower_solve_in_place(l_, x0_);
+    detail::lower_transpose_solve_in_place(l_, x0_);
+    v0_.head(n_) = x0_;
+    if (m_ > 0) v0_.tail(m_).noalias() = a_ * x0_;
+    return x0_.allFinite();
+  }
+
+  // run(), then for a regularised (semi-definite) H the proximal-point
+  // iterations x_{k+1} = argmin ½xᵀ(H + εI)x + (g - εx_k)ᵀx s.t. constraints,
+  // each a warm re-solve with the same factorisation; their fixed point solves
+  // the QP with H itself.
+  QpInfo run_proximal() noexcept {
+    QpInfo info = run();
+    if (eps_ <= 0.0 || info.status != QpStatus::Solved) return info;
+    int total = info.iterations;
+    const double stop = 1e-3 * settings_.primal_tolerance * std::max(1.0, g_.cwiseAbs().maxCoeff());
+    for (int k = 0; k < settings_.max_proximal_iterations; ++k) {
+      prev_ = x_;
+      gq_ = g_ - eps_ * prev_;
+      if (!unconstrained_minimizer()) {
+        info.status = QpStatus::NumericalFailure;
+        return info;
+      }
+      refresh_working_set();
+      info = run();
+      total += info.iterations;
+      info.iterations = total;
+      if (info.status != QpStatus::Solved) return info;
+      // stationarity residual of the original QP: ε ‖x_{k+1} - x_k‖∞
+      if (eps_ * (x_ - prev_).cwiseAbs().maxCoeff() <= stop) return info;
+    }
+    info.status = QpStatus::MaxIterations;
+    return info;
+  }
+
+  // Unit normal n̂_k = L⁻¹c_k / ‖L⁻¹c_k‖ into column k of the cache, once per H.
+  void ensure_normal(int k) noexcept {
+    if (cached_(k)) return;
+    auto col = mcache_.col(k);
+    double norm;
+    if (k < n_) {
+      col.head(k).setZero();
+      auto t = col.tail(n_ - k);
+      t.setZero();
+      t(0) = 1.0;
+      detail::lower_solve_in_place(l_, col, k);
+      norm = t.norm();
+      t /= norm;
+    } else {
+      col = a_.row(k - n_).transpose();
+      detail::lower_solve_in_place(l_, col);
+      norm = col.norm();
+      if (norm > 1e-150) col /= norm;
+    }
+    mnorm_(k) = norm;
+    cached_(k) = 1;
+  }
+
+  // Column k of the scaled dual Hessian, K̃_k = C H⁻¹ c_k / ‖m_k‖ = C L⁻ᵀ n̂_k:
+  // its first n entries are the x-space direction of the constraint's
+  // multiplier, the rest that direction's effect on the rows, and its entries
+  // at working-set indices give the Gram column. Once per (H, A).
+  void ensure_kcol(int k) noexcept {
+    if (kcached_(k)) return;
+    auto col = kcache_.col(k);
+    auto y = col.head(n_);
+    y = mcache_.col(k);
+    detail::lower_transpose_solve_in_place(l_, y);
+    if (m_ > 0) col.tail(m_).noalias() = a_ * y;
+    kcached_(k) = 1;
+  }
+
+  // Right-hand side of constraint k on the given side in the u-space:
+  // side·n̂_kᵀ u ≤ side·(b_k - c_kᵀx₀)/‖m_k‖.
+  double transformed_rhs(int k, int side) const noexcept {
+    return side * (bound_of(k, side) - v0_(k)) / mnorm_(k);
+  }
+
+  void clear_working_set() noexcept {
+    for (int j = 0; j < q_; ++j) state_(ws_(j)) = 0;
+    q_ = 0;
+    ldl_.clear();
+  }
+
+  // Tries to append constraint k (side) to W with multiplier lam0; false if its
+  // normal is dependent on W (then ldl_ holds the pending direction).
+  bool try_append(int k, int side, double lam0) noexcept {
+    ensure_normal(k);
+    ensure_kcol(k);
+    const auto col = kcache_.col(k);
+    // Gram column n̂_jᵀ n̂_k (signed) = side_j · side · K̃_k[w_j] / ‖m_j‖
+    auto r = work_.head(q_);
+    for (int j = 0; j < q_; ++j) {
+      const int w = ws_(j);
+      r(j) = side * state_(w) * col(w) / mnorm_(w);
+    }
+    const double pivot = ldl_.prepare_append(r, col(k) / mnorm_(k));
+    // n independent members span the space: anything more is dependent
+    if (!(pivot > settings_.singular_tolerance) || q_ == n_) return false;
+    kw_.col(q_) = side * col;
+    ldl_.commit_append(pivot, -transformed_rhs(k, side));
+    ws_(q_) = k;
+    lam_(q_) = lam0;
+    state_(k) = side;
+    ++q_;
+    return true;
+  }
+
+  void remove_member(int j) noexcept {
+    state_(ws_(j)) = 0;
+    ldl_.remove(j);
+    for (int i = j; i + 1 < q_; ++i) {
+      ws_(i) = ws_(i + 1);
+      lam_(i) = lam_(i + 1);
+      kw_.col(i) = kw_.col(i + 1);
+    }
+    --q_;
+  }
+
+  // Builds W and its Gram factor from the previous working set (with its
+  // multipliers as the dual start) or the user's; equalities always enter first.
+  void rebuild_working_set() noexcept {
+    int count = 0;
+    if (user_set_) {
+      for (int k = 0; k < n_ + m_; ++k) {
+        if (user_state_(k) == 0) continue;
+        cand_(count) = k;
+        cand_side_(count) = user_state_(k);
+        cand_lam_(count) = 0.0;  // unknown: start at 1 below
+        ++count;
+      }
+    } else {
+      for (int j = 0; j < q_; ++j) {
+        const int k = ws_(j);
+        cand_(count) = k;
+        cand_side_(count) = state_(k);
+        cand_lam_(count) = k < n_ ? zb_(k) : zr_(k - n_);  // original units
+        ++count;
+      }
+    }
+    clear_working_set();
+    user_set_ = false;
+    // Equalities: their multipliers are free, so their start value is irrelevant.
+    for (int k = 0; k < n_ + m_ && q_ < n_; ++k)
+      if (is_equality(k) && finite_bound(hi_(k))) try_append(k, +1, 0.0);
+    for (int c = 0; c < count && q_ < n_; ++c) {
+      const int k = cand_(c), side = cand_side_(c);
+      if (state_(k) != 0 || is_equality(k) || !finite_bound(bound_of(k, side))) continue;
+      ensure_normal(k);
+      // previous multiplier in the scaled units λ̂ = side·z·‖m_k‖; unknown or
+      // wrong-signed → 1 (any λ ≥ 0 is a valid dual start)
+      double lam0 = side * cand_lam_(c) * mnorm_(k);
+      if (!(lam0 > 0.0) || !std::isfinite(lam0)) lam0 = 1.0;
+      try_append(k, side, lam0);
+    }
+  }
+
+  // After new g / bounds with the same matrices: drop members whose bound
+  // vanished, fix sides of former equalities, refresh the right-hand sides.
+  void refresh_working_set() noexcept {
+    for (int j = q_ - 1; j >= 0; --j) {
+      const int k = ws_(j);
+      int side = state_(k);
+      if (!is_equality(k) && lam_(j) < 0.0) {  // former equality released on its other side
+        side = -side;
+        state_(k) = side;
+        kw_.col(j) *= -1.0;
+        ldl_.flip_sign(j);
+        lam_(j) = -lam_(j);
+      }
+      if (!finite_bound(bound_of(k, side))) remove_member(j);
+    }
+    for (int j = 0; j < q_; ++j) ldl_.set_rhs(j, -transformed_rhs(ws_(j), state_(ws_(j))));
+  }
+
+  // ---- the dual active-set iteration ------------------------------------------
+
+  QpInfo run() noexcept {
+    const int N = n_ + m_;
+    int iter = 0;
+    QpStatus status = QpStatus::MaxIterations;
+    for (;;) {
+      // 1. multipliers λ* of the equality-constrained problem on W
+      auto ls = lamstar_.head(q_);
+      ldl_.solve_rhs(ls);
+      // 2. an inequality whose multiplier would turn negative blocks the step λ → λ*
+      int block = -1;
+      double alpha = 1.0;
+      for (int j = 0; j < q_; ++j) {
+        if (lamstar_(j) >= -settings_.dual_tolerance || is_equality(ws_(j))) continue;
+        const double a = lam_(j) / (lam_(j) - lamstar_(j));
+        if (a < alpha) {
+          alpha = a;
+          block = j;
+        }
+      }
+      if (block >= 0) {
+        if (iter >= settings_.max_iterations) break;
+        lam_.head(q_) += alpha * (lamstar_.head(q_) - lam_.head(q_));
+        remove_member(block);
+        ++iter;
+        continue;
+      }
+      for (int j = 0; j < q_; ++j)
+        lam_(j) = is_equality(ws_(j)) ? lamstar_(j) : std::max(0.0, lamstar_(j));
+      // 3. primal iterate and the most violated constraint (scaled distance)
+      primal_from_multipliers();
+      int add = -1, add_side = 0;
+      double best = 0.0;
+      bool zero_row_violated = false;
+      for (int k = 0; k < N; ++k) {
+        if (state_(k) != 0) continue;
+        const double v = v_(k);
+        const double up = v - hi_(k), lo = lo_(k) - v;
+        const double viol = std::max(up, lo);
+        if (!(viol > settings_.primal_tolerance * scale_(k))) {
+          if (std::isnan(viol)) return finish(QpStatus::NumericalFailure, iter);
+          continue;
+        }
+        ensure_normal(k);
+        if (!(mnorm_(k) > 1e-150)) {
+          zero_row_violated = true;
+          continue;
+        }
+        const double score = viol / mnorm_(k);
+        if (score > best) {
+          best = score;
+          add = k;
+          add_side = up >= lo ? 1 : -1;
+        }
+      }
+      if (add < 0) {
+        status = zero_row_violated ? QpStatus::Infeasible : QpStatus::Solved;
+        break;
+      }
+      if (iter >= settings_.max_iterations) break;
+      // 4. add it; while it depends on W, move λ along the null direction until a
+      //    member leaves (no member can leave: infeasible)
+      double lam_add = 0.0;
+      bool infeasible = false;
+      while (!try_append(add, add_side, lam_add)) {
+        auto z = lamstar_.head(q_);
+        ldl_.pending_direction(z);
+        int out = -1;
+        double t = std::numeric_limits<double>::infinity();
+        for (int j = 0; j < q_; ++j) {
+          if (z(j) <= 0.0 || is_equality(ws_(j))) continue;
+          const double tj = lam_(j) / z(j);
+          if (tj < t) {
+            t = tj;
+            out = j;
+          }
+        }
+        if (out < 0) {
+          infeasible = true;
+          break;
+        }
+        lam_.head(q_) -= t * z;
+        lam_add += t;
+        remove_member(out);
+        ++iter;
+      }
+      if (infeasible) {
+        status = QpStatus::Infeasible;
+        break;
+      }
+      ++iter;
+    }
+    primal_from_multipliers();
+    return finish(status, iter);
+  }
+
+  // v = [x; A x] = v₀ - Σ_j side_j λ̂_j K̃_j: x = x₀ - H⁻¹ Σ_j z_j c_j.
+  void primal_from_multipliers() noexcept {
+    v_ = v0_;
+    if (q_ > 0) v_.noalias() -= kw_.leftCols(q_) * lam_.head(q_);
+    x_ = v_.head(n_);
+  }
+
+  // Multipliers in original units and the KKT residuals.
+  QpInfo finish(QpStatus status, int iter) noexcept {
+    QpInfo info;
+    info.status = status;
+    info.iterations = iter;
+    zb_.setZero();
+    zr_.setZero();
+    for (int j = 0; j < q_; ++j) {
+      const int k = ws_(j);
+      const double z = state_(k) * lam_(j) / mnorm_(k);
+      if (k < n_) {
+        zb_(k) = z;
+        ++info.active_bounds;
+      } else {
+        zr_(k - n_) = z;
+        ++info.active_rows;
+      }
+    }
+    work_.noalias() = h_ * x_;
+    info.objective = 0.5 * x_.dot(work_) + g_.dot(x_);
+    work_ += g_ + zb_;
+    if (m_ > 0) work_.noalias() += a_.transpose() * zr_;
+    info.stationarity_residual = work_.cwiseAbs().maxCoeff();
+    double primal = 0.0, dual = 0.0, comp = 0.0;
+    for (int k = 0; k < n_ + m_; ++k) {
+      const double v = v_(k), lo = lo_(k), hi = hi_(k);
+      primal = std::max(primal, std::max(v - hi, lo - v));
+      const double z = k < n_ ? zb_(k) : zr_(k - n_);
+      if (z > 0.0) {
+        if (!finite_bound(hi)) dual = std::max(dual, z);
+        else comp = std::max(comp, z * std::abs(hi - v));
+      } else if (z < 0.0) {
+        if (!finite_bound(lo)) dual = std::max(dual, -z);
+        else comp = std::max(comp, -z * std::abs(v - lo));
+      }
+    }
+    info.primal_residual = primal;
+    info.dual_residual = dual;
+    info.complementarity_residual = comp;
+    if (status == QpStatus::Solved && !(x_.allFinite() && std::isfinite(info.objective)))
+      info.status = QpStatus::NumericalFailure;
+    return info;
+  }
+
+  // Early exit on bad data: lb > ub (Infeasible, solution() = x₀) or invalid
+  // input (working set dropped, solution() unchanged).
+  QpInfo fail(QpStatus status) noexcept {
+    QpInfo info;
+    info.status = status;
+    if (status == QpStatus::Infeasible) {
+      x_ = x0_;
+    } else {
+      clear_working_set();
+    }
+    return info;
+  }
+
+  int n_, m_;
+  QpSettings settings_;
+  MatNN h_, l_;
+  MatMN a_;
+  MatNT mcache_;  // column k: unit normal n̂_k = L⁻¹c_k/‖L⁻¹c_k‖ (when cached_(k))
+  MatTT kcache_;  // column k: C H⁻¹ c_k / ‖L⁻¹c_k‖, C = [I; A] (when kcached_(k))
+  MatTN kw_;      // columns of kcache_ for the working set, times the member's side
+  detail::GramLdl<NV> ldl_;
+  Vector g_, gq_, prev_, x0_, x_, work_, lam_, lamstar_, zb_;  // gq_: g of the (proximal) subproblem
+  RowVector zr_;
+  TotalVector lo_, hi_;  // [lb; lbA], [ub; ubA]
+  TotalVector v0_, v_, mnorm_, scale_;
+  TotalInts cached_, kcached_, state_;
+  IndexVector ws_;
+  TotalInts user_state_;
+  TotalInts cand_, cand_side_;
+  TotalVector cand_lam_;
+  int q_ = 0;
+  bool matrices_valid_ = false;
+  bool user_set_ = false;
+  bool regularized_ = false;
+  double eps_ = 0.0;  // regularisation added to H's diagonal (0: none)
+};
+
+}  // namespace cotrack

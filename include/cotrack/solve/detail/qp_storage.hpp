@@ -1,0 +1,35 @@
+#pragma once
+// Storage types for the dense QP solver: fixed-size Eigen matrices while they
+// fit Eigen's stack-allocation limit, heap matrices sized once at construction
+// otherwise (a 320 x 320 Hessian is 800 KiB).
+
+#include <Eigen/Core>
+
+#include <type_traits>
+
+namespace cotrack::detail {
+
+/// Matrix<double, R, C> when both sizes are known and positive and the object is
+/// at most EIGEN_STACK_ALLOCATION_LIMIT bytes, else a dynamic matrix (zero-size
+/// fixed matrices trip Eigen's static size checks in products).
+template <int R, int C>
+struct QpMatrixStorage {
+  static constexpr bool kFixed = R > 0 && C > 0 &&
+                                 static_cast<long>(R) * C * static_cast<long>(sizeof(double)) <=
+                                     static_cast<long>(EIGEN_STACK_ALLOCATION_LIMIT);
+  using type = std::conditional_t<kFixed, Eigen::Matrix<double, (kFixed ? R : 1), (kFixed ? C : 1)>,
+                                  Eigen::MatrixXd>;
+};
+
+template <int R, int C>
+using QpMatrix = typename QpMatrixStorage<R, C>::type;
+
+/// Compile-time vector length: N, or Dynamic for N = 0 (see above).
+constexpr int qp_vector_size(int n) { return n == 0 ? Eigen::Dynamic : n; }
+
+/// Sum of two compile-time sizes, Dynamic if either is.
+constexpr int qp_size_sum(int a, int b) {
+  return (a == Eigen::Dynamic || b == Eigen::Dynamic) ? Eigen::Dynamic : a + b;
+}
+
+}  // namespace cotrack::detail
