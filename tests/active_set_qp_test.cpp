@@ -556,6 +556,9 @@ void test_invalid_input() {
   nan = p;
   nan.H(0, 1) = nan.H(1, 0) = kInf;
   CHECK(solve(s, nan).status == QpStatus::InvalidInput);
+  nan = p;
+  nan.A(1, 2) = std::numeric_limits<double>::quiet_NaN();
+  CHECK(solve(s, nan).status == QpStatus::InvalidInput);
   CHECK(std::string(cotrack::to_string(QpStatus::MaxIterations)) == "MaxIterations");
   CHECK(std::string(cotrack::to_string(QpStatus::Infeasible)) == "Infeasible");
   // and the solver still works afterwards

@@ -172,8 +172,8 @@ class ActiveSetQp {
         l_(n, n),
         a_(m, n),
         mcache_(n, n + m),
-        kcache_(n + m, n + m),
-        kw_(n + m, n),
+        ycache_(n, n + m),
+        yw_(n, n),
         ldl_(n),
         g_(n),
         gq_(n),
@@ -181,6 +181,7 @@ class ActiveSetQp {
         x0_(n),
         x_(n),
         work_(n),
+        gram_(n),
         lam_(n),
         lamstar_(n),
         zb_(n),
@@ -192,9 +193,10 @@ class ActiveSetQp {
         mnorm_(n + m),
         scale_(n + m),
         cached_(n + m),
-        kcached_(n + m),
+        ycached_(n + m),
         state_(n + m),
         ws_(n),
+        queue_(n),
         user_state_(n + m),
         cand_(n + m),
         cand_side_(n + m),
@@ -203,14 +205,15 @@ class ActiveSetQp {
     l_.setZero();
     a_.setZero();
     mcache_.setZero();
-    kcache_.setZero();
-    kw_.setZero();
+    ycache_.setZero();
+    yw_.setZero();
     g_.setZero();
     gq_.setZero();
     prev_.setZero();
     x0_.setZero();
     x_.setZero();
     work_.setZero();
+    gram_.setZero();
     lam_.setZero();
     lamstar_.setZero();
     zb_.setZero();
@@ -222,9 +225,10 @@ class ActiveSetQp {
     mnorm_.setOnes();
     scale_.setOnes();
     cached_.setZero();
-    kcached_.setZero();
+    ycached_.setZero();
     state_.setZero();
     ws_.setZero();
+    queue_.setZero();
     user_state_.setZero();
     cand_.setZero();
     cand_side_.setZero();
@@ -242,16 +246,16 @@ class ActiveSetQp {
     matrices_valid_ = false;
     if (H.rows() != n_ || H.cols() != n_ || A.rows() != m_ || (m_ > 0 && A.cols() != n_))
       return fail(QpStatus::InvalidInput);
-    if (!H.allFinite() || !A.allFinite()) return fail(QpStatus::InvalidInput);
     h_ = H;
     a_ = A;
-    if (!factorize()) return fail(QpStatus::NumericalFailure);
+    // NaN or inf in H stops the factorisation; only then is H scanned for them
+    if (!factorize()) return fail(h_.allFinite() ? QpStatus::NumericalFailure : QpStatus::InvalidInput);
     for (int r = 0; r < m_; ++r) {
       const double s = a_.row(r).cwiseAbs().maxCoeff();
       scale_(n_ + r) = s > 0.0 ? s : 1.0;
     }
     cached_.setZero();
-    kcached_.setZero();
+    ycached_.setZero();
     matrices_valid_ = true;
     const QpStatus data = load_vectors(g, lb, ub, lbA, ubA);
     if (data != QpStatus::Solved) return fail(data);
@@ -314,10 +318,9 @@ class ActiveSetQp {
 
  private:
   using MatNN = detail::QpMatrix<NV, NV>;
-  using MatMN = detail::QpMatrix<NC, NV>;
+  using MatMN = detail::QpRowMajorMatrix<NC, NV>;  // rows contiguous: dot products with a_k
   using MatNT = detail::QpMatrix<NV, NT>;
-  using MatTT = detail::QpMatrix<NT, NT>;
-  using MatTN = detail::QpMatrix<NT, NV>;
+
   using TotalVector = Eigen::Matrix<double, NT, 1>;
   using TotalInts = Eigen::Matrix<int, NT, 1>;
   using IndexVector = Eigen::Matrix<int, NV, 1>;
@@ -381,7 +384,8 @@ class ActiveSetQp {
       if (std::isnan(lo) || std::isnan(hi) || lo >= kQpInfinity || hi <= -kQpInfinity) return QpStatus::InvalidInput;
       if (lo > hi) infeasible = true;
     }
-    if (!unconstrained_minimizer()) return QpStatus::NumericalFailure;
+    // NaN or inf in A shows up in A x₀; only then is A scanned
+    if (!unconstrained_minimizer()) return a_.allFinite() ? QpStatus::NumericalFailure : QpStatus::InvalidInput;
     return infeasible ? QpStatus::Infeasible : QpStatus::Solved;
   }
 
@@ -392,7 +396,7 @@ class ActiveSetQp {
     detail::lower_transpose_solve_in_place(l_, x0_);
     v0_.head(n_) = x0_;
     if (m_ > 0) v0_.tail(m_).noalias() = a_ * x0_;
-    return x0_.allFinite();
+    return v0_.allFinite();
   }
 
   // run(), then for a regularised (semi-definite) H the proximal-point
@@ -446,18 +450,21 @@ class ActiveSetQp {
     cached_(k) = 1;
   }
 
-  // Column k of the scaled dual Hessian, K̃_k = C H⁻¹ c_k / ‖m_k‖ = C L⁻ᵀ n̂_k:
-  // its first n entries are the x-space direction of the constraint's
-  // multiplier, the rest that direction's effect on the rows, and its entries
-  // at working-set indices give the Gram column. Once per (H, A).
-  void ensure_kcol(int k) noexcept {
-    if (kcached_(k)) return;
-    auto col = kcache_.col(k);
-    auto y = col.head(n_);
+  // y_k = H⁻¹ c_k / ‖m_k‖ = L⁻ᵀ n̂_k, the x-space direction of constraint k's
+  // (scaled) multiplier; c_jᵀ y_k / ‖m_j‖ = n̂_jᵀ n̂_k are its Gram entries.
+  // Once per (H, A).
+  void ensure_ycol(int k) noexcept {
+    if (ycached_(k)) return;
+    auto y = ycache_.col(k);
     y = mcache_.col(k);
     detail::lower_transpose_solve_in_place(l_, y);
-    if (m_ > 0) col.tail(m_).noalias() = a_ * y;
-    kcached_(k) = 1;
+    ycached_(k) = 1;
+  }
+
+  // c_kᵀ y for constraint k (a unit vector for a bound).
+  template <class V>
+  double normal_dot(int k, const V& y) const noexcept {
+    return k < n_ ? y(k) : a_.row(k - n_).dot(y);
   }
 
   // Right-hand side of constraint k on the given side in the u-space:
@@ -476,18 +483,19 @@ class ActiveSetQp {
   // normal is dependent on W (then ldl_ holds the pending direction).
   bool try_append(int k, int side, double lam0) noexcept {
     ensure_normal(k);
-    ensure_kcol(k);
-    const auto col = kcache_.col(k);
-    // Gram column n̂_jᵀ n̂_k (signed) = side_j · side · K̃_k[w_j] / ‖m_j‖
-    auto r = work_.head(q_);
+    ensure_ycol(k);
+    const auto y = ycache_.col(k);
+    // Gram column n̂_jᵀ n̂_k (signed) = side_j · side · c_jᵀ y_k / ‖m_j‖: free for
+    // bounds, one dot product per row
+    auto r = gram_.head(q_);
     for (int j = 0; j < q_; ++j) {
       const int w = ws_(j);
-      r(j) = side * state_(w) * col(w) / mnorm_(w);
+      r(j) = side * state_(w) * normal_dot(w, y) / mnorm_(w);
     }
-    const double pivot = ldl_.prepare_append(r, col(k) / mnorm_(k));
+    const double pivot = ldl_.prepare_append(r, normal_dot(k, y) / mnorm_(k));
     // n independent members span the space: anything more is dependent
     if (!(pivot > settings_.singular_tolerance) || q_ == n_) return false;
-    kw_.col(q_) = side * col;
+    yw_.col(q_) = side * y;
     ldl_.commit_append(pivot, -transformed_rhs(k, side));
     ws_(q_) = k;
     lam_(q_) = lam0;
@@ -502,7 +510,7 @@ class ActiveSetQp {
     for (int i = j; i + 1 < q_; ++i) {
       ws_(i) = ws_(i + 1);
       lam_(i) = lam_(i + 1);
-      kw_.col(i) = kw_.col(i + 1);
+      yw_.col(i) = yw_.col(i + 1);
     }
     --q_;
   }
@@ -530,6 +538,16 @@ class ActiveSetQp {
     }
     clear_working_set();
     user_set_ = false;
+    // Normals and dual-Hessian columns of every member-to-be in one batch
+    // (matrix-matrix products instead of one triangular solve per member).
+    int batch = 0;
+    for (int k = 0; k < n_ + m_; ++k)
+      if (is_equality(k) && finite_bound(hi_(k))) batch = queue_column(k, batch);
+    for (int c = 0; c < count; ++c) {
+      const int k = cand_(c), side = cand_side_(c);
+      if (!is_equality(k) && finite_bound(bound_of(k, side))) batch = queue_column(k, batch);
+    }
+    flush_columns(batch);
     // Equalities: their multipliers are free, so their start value is irrelevant.
     for (int k = 0; k < n_ + m_ && q_ < n_; ++k)
       if (is_equality(k) && finite_bound(hi_(k))) try_append(k, +1, 0.0);
@@ -545,6 +563,47 @@ class ActiveSetQp {
     }
   }
 
+  // Batch computation of normals and y columns: queue_column puts c_k into the
+  // scratch block (yw_, rebuilt afterwards anyway; it has n columns, so a full
+  // batch is flushed first) and returns the new count.
+  // Candidates are distinct (equalities and inequalities are queued apart).
+  int queue_column(int k, int batch) noexcept {
+    if (cached_(k) && ycached_(k)) return batch;
+    if (batch == n_) {
+      flush_columns(batch);
+      batch = 0;
+    }
+    auto col = yw_.col(batch);
+    if (k < n_) {
+      col.setZero();
+      col(k) = 1.0;
+    } else {
+      col = a_.row(k - n_).transpose();
+    }
+    queue_(batch) = k;
+    return batch + 1;
+  }
+
+  void flush_columns(int batch) noexcept {
+    if (batch == 0) return;
+    auto t = yw_.leftCols(batch);
+    detail::lower_solve_matrix_in_place(l_, t);
+    for (int j = 0; j < batch; ++j) {
+      const int k = queue_(j);
+      const double norm = t.col(j).norm();
+      if (norm > 1e-150) t.col(j) /= norm;
+      mcache_.col(k) = t.col(j);
+      mnorm_(k) = norm;
+      cached_(k) = 1;
+    }
+    detail::lower_transpose_solve_matrix_in_place(l_, t);
+    for (int j = 0; j < batch; ++j) {
+      const int k = queue_(j);
+      ycache_.col(k) = t.col(j);
+      ycached_(k) = 1;
+    }
+  }
+
   // After new g / bounds with the same matrices: drop members whose bound
   // vanished, fix sides of former equalities, refresh the right-hand sides.
   void refresh_working_set() noexcept {
@@ -554,7 +613,7 @@ class ActiveSetQp {
       if (!is_equality(k) && lam_(j) < 0.0) {  // former equality released on its other side
         side = -side;
         state_(k) = side;
-        kw_.col(j) *= -1.0;
+        yw_.col(j) *= -1.0;
         ldl_.flip_sign(j);
         lam_(j) = -lam_(j);
       }
@@ -660,11 +719,12 @@ class ActiveSetQp {
     return finish(status, iter);
   }
 
-  // v = [x; A x] = v₀ - Σ_j side_j λ̂_j K̃_j: x = x₀ - H⁻¹ Σ_j z_j c_j.
+  // x = x₀ - H⁻¹ Σ_j z_j c_j = x₀ - Σ_j side_j λ̂_j y_j, v = [x; A x].
   void primal_from_multipliers() noexcept {
-    v_ = v0_;
-    if (q_ > 0) v_.noalias() -= kw_.leftCols(q_) * lam_.head(q_);
-    x_ = v_.head(n_);
+    x_ = x0_;
+    if (q_ > 0) x_.noalias() -= yw_.leftCols(q_) * lam_.head(q_);
+    v_.head(n_) = x_;
+    if (m_ > 0) v_.tail(m_).noalias() = a_ * x_;
   }
 
   // Multipliers in original units and the KKT residuals.
@@ -729,15 +789,15 @@ class ActiveSetQp {
   MatNN h_, l_;
   MatMN a_;
   MatNT mcache_;  // column k: unit normal n̂_k = L⁻¹c_k/‖L⁻¹c_k‖ (when cached_(k))
-  MatTT kcache_;  // column k: C H⁻¹ c_k / ‖L⁻¹c_k‖, C = [I; A] (when kcached_(k))
-  MatTN kw_;      // columns of kcache_ for the working set, times the member's side
+  MatNT ycache_;  // column k: y_k = H⁻¹ c_k / ‖L⁻¹c_k‖ = L⁻ᵀ n̂_k (when ycached_(k))
+  MatNN yw_;      // columns of ycache_ for the working set, times the member's side
   detail::GramLdl<NV> ldl_;
-  Vector g_, gq_, prev_, x0_, x_, work_, lam_, lamstar_, zb_;  // gq_: g of the (proximal) subproblem
+  Vector g_, gq_, prev_, x0_, x_, work_, gram_, lam_, lamstar_, zb_;  // gq_: g of the (proximal) subproblem
   RowVector zr_;
   TotalVector lo_, hi_;  // [lb; lbA], [ub; ubA]
   TotalVector v0_, v_, mnorm_, scale_;
-  TotalInts cached_, kcached_, state_;
-  IndexVector ws_;
+  TotalInts cached_, ycached_, state_;
+  IndexVector ws_, queue_;
   TotalInts user_state_;
   TotalInts cand_, cand_side_;
   TotalVector cand_lam_;

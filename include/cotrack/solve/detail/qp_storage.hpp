@@ -12,17 +12,23 @@ namespace cotrack::detail {
 /// Matrix<double, R, C> when both sizes are known and positive and the object is
 /// at most EIGEN_STACK_ALLOCATION_LIMIT bytes, else a dynamic matrix (zero-size
 /// fixed matrices trip Eigen's static size checks in products).
-template <int R, int C>
+template <int R, int C, bool RowMajor = false>
 struct QpMatrixStorage {
   static constexpr bool kFixed = R > 0 && C > 0 &&
                                  static_cast<long>(R) * C * static_cast<long>(sizeof(double)) <=
                                      static_cast<long>(EIGEN_STACK_ALLOCATION_LIMIT);
-  using type = std::conditional_t<kFixed, Eigen::Matrix<double, (kFixed ? R : 1), (kFixed ? C : 1)>,
-                                  Eigen::MatrixXd>;
+  static constexpr int kRows = kFixed ? R : Eigen::Dynamic, kCols = kFixed ? C : Eigen::Dynamic;
+  // Eigen wants column vectors column-major
+  static constexpr int kOptions = (RowMajor && kCols != 1) ? Eigen::RowMajor : Eigen::ColMajor;
+  using type = Eigen::Matrix<double, kRows, kCols, kOptions>;
 };
 
 template <int R, int C>
 using QpMatrix = typename QpMatrixStorage<R, C>::type;
+
+/// Row-major variant (rows contiguous), e.g. for the constraint matrix A.
+template <int R, int C>
+using QpRowMajorMatrix = typename QpMatrixStorage<R, C, true>::type;
 
 /// Compile-time vector length: N, or Dynamic for N = 0 (see above).
 constexpr int qp_vector_size(int n) { return n == 0 ? Eigen::Dynamic : n; }
