@@ -177,9 +177,9 @@ void BM_MpcSweep_PerturbedSolve(benchmark::State& state) {
 void BM_MpcSweep_PerturbedResolve(benchmark::State& state) {
   run_perturbed(state, mpc_problem(static_cast<int>(state.range(0)), 1), true);
 }
-BENCHMARK(BM_MpcSweep_Cold)->RangeMultiplier(2)->Range(40, 320)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_MpcSweep_WarmSolve)->RangeMultiplier(2)->Range(40, 320)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_MpcSweep_PerturbedSolve)->RangeMultiplier(2)->Range(40, 320)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_MpcSweep_PerturbedResolve)->RangeMultiplier(2)->Range(40, 320)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MpcSweep_Cold)->DenseRange(40, 320, 40)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MpcSweep_WarmSolve)->DenseRange(40, 320, 40)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MpcSweep_PerturbedSolve)->DenseRange(40, 320, 40)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MpcSweep_PerturbedResolve)->DenseRange(40, 320, 40)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -8,36 +8,46 @@
 // form of DAQP (Arnström, Bemporad & Axehill, "A dual active-set solver for
 // embedded quadratic programming using recursive LDLᵀ updates", IEEE TAC 67(8),
 // 2022). With H = L Lᵀ and u = Lᵀ x + L⁻¹ g the QP becomes a least-distance
-// problem min ½‖u‖² s.t. m_kᵀ u ≤ d_k, m_k = L⁻¹ c_k; the dual iterates are
-// multipliers λ ≥ 0 on a working set W, u = -N_W λ, and the only factorisation
-// kept is LDLᵀ of the working set's Gram matrix N_Wᵀ N_W (size |W|).
+// problem min ½‖u‖² s.t. n̂_kᵀ u ≤ e_k with unit normals n̂_k = L⁻¹c_k/‖L⁻¹c_k‖
+// (c_k = e_i for a bound, a_kᵀ for a row; each constraint on its active side).
+// The dual iterates are multipliers λ ≥ 0 on a working set W; the only
+// factorisation kept besides L is LDLᵀ of the working set's Gram matrix
+// G = [n̂_jᵀ n̂_k] (size |W|, detail/gram_ldl.hpp). One step: solve G λ* = -e_W;
+// if an inequality's λ* < 0, move λ towards λ* until the first one reaches zero
+// and drop it; otherwise x = x₀ - Σ side_k λ_k y_k (y_k = H⁻¹c_k/‖L⁻¹c_k‖), and
+// the most violated constraint joins W.
 //
 // Why this method for cotrack's NMPC:
 // - It needs no feasible starting point: the unconstrained minimiser x₀ = -H⁻¹g
 //   is the start, and each step adds the constraint that is most violated,
-//   measured as distance in the u-space ((c_kᵀx - b_k)/‖m_k‖), which is what
-//   halves the iteration count on the reference QPs compared with raw violations.
+//   measured as distance in the u-space ((c_kᵀx - b_k)/‖L⁻¹c_k‖); on the
+//   reference QPs that needs 87 instead of 251 changes (di_nu4) compared with
+//   raw violations.
 // - A Gauss-Newton Hessian changes every control step, so every solve pays one
 //   Cholesky factorisation (n³/6 multiply-adds) anyway; a primal method such as
 //   qpOASES would also have to rebuild its null-space factorisation. Here a warm
-//   start only rebuilds the small |W| x |W| Gram factor.
-// - Simple bounds cost nothing extra: their normals are unit vectors, so
-//   m_i = L⁻¹ e_i is a forward substitution on the trailing (n-i) block, their
-//   values are the entries of x (no matrix product in the pricing), and Gram
-//   products with them skip the leading i zeros.
-// - Normals m_k are computed lazily, only for constraints that are ever violated
-//   or in the working set, and kept until H or A change; `resolve_same_matrices`
-//   reuses the Cholesky factor, those normals and the Gram factor outright.
+//   start rebuilds y_k for the |W| members in one blocked triangular solve and
+//   the |W| x |W| Gram factor, then usually stops after one pricing pass.
+// - Simple bounds are cheap: their values are entries of x (no matrix product
+//   in the pricing), their Gram entries c_jᵀ y_k are single entries of y_k (rows
+//   need one dot product), and L⁻¹ e_i is a substitution on the trailing block.
+// - Normals are computed lazily, only for constraints that are ever violated or
+//   in W, and kept until H or A change; `resolve_same_matrices` reuses L, those
+//   normals, the y_k and the Gram factor outright (O(n² + mn) per change).
 // - Degeneracy is handled as in DAQP: a constraint whose normal lies in the span
 //   of the working set (duplicate or dependent rows) is added after the
 //   multipliers are moved along the null direction until one working-set member
 //   leaves; if none can leave, the problem is infeasible (a Farkas certificate).
 //   Equality rows (lbA = ubA) and fixed variables (lb = ub) enter first and never
 //   leave; their multipliers may take either sign.
+// - A positive semi-definite H is factored with a small diagonal shift ε and
+//   the shift's bias removed by proximal-point iterations (warm re-solves with
+//   g - ε x_k), as DAQP does; see QpSettings::hessian_regularization.
 //
-// Invariants between steps: λ ≥ 0 on the inequalities of W, the columns of N_W
-// are linearly independent (Gram pivots > singular_tolerance), and the dual
-// objective -½‖N_W λ‖² - e_Wᵀ λ never decreases.
+// Invariants between steps: λ ≥ 0 on the inequalities of W, the members'
+// normals are linearly independent (Gram pivots > singular_tolerance), and the
+// dual objective -½‖Σ λ_k side_k n̂_k‖² - e_Wᵀ λ never decreases, so the
+// method terminates (cycling in degenerate cases is bounded by max_iterations).
 //
 // Sign convention of the multipliers (original units): H x + g + z_b + Aᵀ z_A = 0
 // with z > 0 where an upper bound is active, z < 0 where a lower bound is, 0 else.
@@ -235,10 +245,14 @@ class ActiveSetQp {
     cand_lam_.setZero();
   }
 
-  /// Solves the QP with new H (symmetric; only its lower triangle is read) and A.
-  /// ±kQpInfinity or ±inf mean no bound; lb = ub and lbA = ubA are equalities.
-  /// Warm-starts from the working set left by the previous solve (or given with
-  /// set_working_set); cold on the first call and after reset().
+  /// Solves the QP with new H and A (copied: the arguments need not outlive the
+  /// call). H must be symmetric: the factorisation reads its lower triangle, the
+  /// objective and residuals use all of it. ±kQpInfinity or ±inf mean no bound;
+  /// lb = ub and lbA = ubA are equalities, lb > ub gives Infeasible. Warm-starts
+  /// from the working set left by the previous solve (or given with
+  /// set_working_set), with its multipliers as the dual start; cold on the first
+  /// call and after reset(). Cost: one Cholesky factorisation, then per
+  /// active-set change O(n² + mn) (see the file comment).
   QpInfo solve(const Eigen::Ref<const Eigen::MatrixXd>& H, const Eigen::Ref<const Eigen::VectorXd>& g,
                const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& lb,
                const Eigen::Ref<const Eigen::VectorXd>& ub, const Eigen::Ref<const Eigen::VectorXd>& lbA,

@@ -19,7 +19,7 @@ int cholesky_in_place(Eigen::MatrixBase<Derived>& a, double min_pivot) noexcept 
   // Right-looking over panels of kBlock columns: each panel is factored
   // column by column (left-looking within the panel), then the trailing lower
   // triangle is updated with one matrix-matrix product per panel.
-  constexpr int kBlock = 24;
+  constexpr int kBlock = 32;
   const int n = static_cast<int>(a.rows());
   for (int p = 0; p < n; p += kBlock) {
     const int b = std::min(kBlock, n - p);
