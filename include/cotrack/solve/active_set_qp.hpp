@@ -180,6 +180,7 @@ class ActiveSetQp {
         settings_(checked(settings)),
         h_(n, n),
         l_(n, n),
+        dinv_(n, detail::kTriangularBlock),
         a_(m, n),
         mcache_(n, n + m),
         ycache_(n, n + m),
@@ -213,6 +214,7 @@ class ActiveSetQp {
         cand_lam_(n + m) {
     h_.setZero();
     l_.setZero();
+    dinv_.setZero();
     a_.setZero();
     mcache_.setZero();
     ycache_.setZero();
@@ -369,13 +371,16 @@ class ActiveSetQp {
     l_ = h_;
     regularized_ = false;
     eps_ = 0.0;
-    if (detail::cholesky_in_place(l_, settings_.pivot_tolerance * dmax) < 0) return true;
-    if (settings_.hessian_regularization <= 0.0) return false;
-    eps_ = settings_.hessian_regularization * dmax;
-    l_ = h_;
-    l_.diagonal().array() += eps_;
-    regularized_ = true;
-    return detail::cholesky_in_place(l_, settings_.pivot_tolerance * eps_) < 0;
+    if (detail::cholesky_in_place(l_, settings_.pivot_tolerance * dmax) >= 0) {
+      if (settings_.hessian_regularization <= 0.0) return false;
+      eps_ = settings_.hessian_regularization * dmax;
+      l_ = h_;
+      l_.diagonal().array() += eps_;
+      regularized_ = true;
+      if (detail::cholesky_in_place(l_, settings_.pivot_tolerance * eps_) >= 0) return false;
+    }
+    detail::invert_diagonal_blocks(l_, dinv_);
+    return true;
   }
 
   // Copies g and the bounds, checks them, and computes x₀ = -H⁻¹g and the
@@ -406,8 +411,8 @@ class ActiveSetQp {
   // x₀ = -(L Lᵀ)⁻¹ gq and v₀ = [x₀; A x₀]; false if not finite.
   bool unconstrained_minimizer() noexcept {
     x0_ = -gq_;
-    detail::lower_solve_in_place(l_, x0_);
-    detail::lower_transpose_solve_in_place(l_, x0_);
+    detail::lower_solve_in_place(l_, dinv_, x0_);
+    detail::lower_transpose_solve_in_place(l_, dinv_, x0_);
     v0_.head(n_) = x0_;
     if (m_ > 0) v0_.tail(m_).noalias() = a_ * x0_;
     return v0_.allFinite();
@@ -451,12 +456,12 @@ class ActiveSetQp {
       auto t = col.tail(n_ - k);
       t.setZero();
       t(0) = 1.0;
-      detail::lower_solve_in_place(l_, col, k);
+      detail::lower_solve_in_place(l_, dinv_, col, k);
       norm = t.norm();
       t /= norm;
     } else {
       col = a_.row(k - n_).transpose();
-      detail::lower_solve_in_place(l_, col);
+      detail::lower_solve_in_place(l_, dinv_, col);
       norm = col.norm();
       if (norm > 1e-150) col /= norm;
     }
@@ -471,7 +476,7 @@ class ActiveSetQp {
     if (ycached_(k)) return;
     auto y = ycache_.col(k);
     y = mcache_.col(k);
-    detail::lower_transpose_solve_in_place(l_, y);
+    detail::lower_transpose_solve_in_place(l_, dinv_, y);
     ycached_(k) = 1;
   }
 
@@ -801,6 +806,7 @@ class ActiveSetQp {
   int n_, m_;
   QpSettings settings_;
   MatNN h_, l_;
+  detail::QpMatrix<NV, detail::kTriangularBlock> dinv_;  // inverted 16 x 16 diagonal blocks of L
   MatMN a_;
   MatNT mcache_;  // column k: unit normal n̂_k = L⁻¹c_k/‖L⁻¹c_k‖ (when cached_(k))
   MatNT ycache_;  // column k: y_k = H⁻¹ c_k / ‖L⁻¹c_k‖ = L⁻ᵀ n̂_k (when ycached_(k))
