@@ -26,7 +26,6 @@
 
 #include "cotrack/estimate/kalman_bucy.hpp"
 #include "cotrack/integrate/rk4.hpp"
-#include "cotrack/math/dual.hpp"
 #include "cotrack/ocp/team.hpp"
 
 namespace cotrack {
@@ -43,22 +42,15 @@ inline constexpr int kSym3Row[6] = {0, 0, 0, 1, 1, 2};
 inline constexpr int kSym3Col[6] = {0, 1, 2, 1, 2, 2};
 }  // namespace detail
 
-/// Information of `camera` on an agent at (p, q) looking at `target`, with dW/dz.
+/// Information of `camera` on an agent at (p, q) looking at `target`, with dW/dz
+/// (closed form, Camera::information_derivatives; zero for degenerate geometry).
 inline InformationJacobian camera_information(const Camera& camera, const Vec3<double>& p,
                                               const Vec4<double>& q, const Vec3<double>& target) {
-  using D = Dual<double, 7>;
-  Vec3<D> pd;
-  Vec4<D> qd;
-  for (int i = 0; i < 3; ++i) pd(i) = D::variable(p(i), i);
-  for (int i = 0; i < 4; ++i) qd(i) = D::variable(q(i), 3 + i);
-  const Mat3<D> W = camera.information<D>(pd, qd, target.cast<D>());
+  const InformationDerivatives d = camera.information_derivatives(p, q, target);
   InformationJacobian out;
-  for (int e = 0; e < 6; ++e) {
-    const D& w = W(detail::kSym3Row[e], detail::kSym3Col[e]);
-    out.dW_dz.row(e) = w.d.transpose();
-  }
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) out.W(r, c) = W(r, c).a;
+  out.W = d.value;
+  for (int z = 0; z < 7; ++z)
+    for (int e = 0; e < 6; ++e) out.dW_dz(e, z) = d.d[z](detail::kSym3Row[e], detail::kSym3Col[e]);
   return out;
 }
 
@@ -72,29 +64,84 @@ struct CovarianceRate {
   Mat<double, np, 6> dW;
 };
 
-/// Evaluates f_P and its Jacobians with one forward-mode pass (np + 6 directions).
+/// Evaluates f_P(P, W) = A_c P + P A_cᵀ + Q_c - P Λ P, Λ = Hᵀ W H, and its
+/// Jacobians in closed form, column by column of the packed basis:
+///   ∂f/∂P [E] = S + Sᵀ with S = A_c E - E Λ P  (E symmetric),
+///   ∂f/∂W [F] = -P Hᵀ F H P.
+/// Cost O(n d²); forward AD of the same map costs about 20x more.
 template <TargetMotionModel Target>
 CovarianceRate<Target> covariance_rate(const KalmanBucy<Target>& kb, const Vec<double, KalmanBucy<Target>::n>& p,
                                        const Mat3<double>& W) {
-  constexpr int np = KalmanBucy<Target>::n;
-  using D = Dual<double, np + 6>;
-  Vec<D, np> pd;
-  for (int i = 0; i < np; ++i) pd(i) = D::variable(p(i), i);
-  Mat3<D> Wd;
-  for (int e = 0; e < 6; ++e) {
-    const D w = D::variable(W(detail::kSym3Row[e], detail::kSym3Col[e]), np + e);
-    Wd(detail::kSym3Row[e], detail::kSym3Col[e]) = w;
-    Wd(detail::kSym3Col[e], detail::kSym3Row[e]) = w;
-  }
-  const Vec<D, np> fd = kb.template derivative<D>(pd, Wd);
+  using KB = KalmanBucy<Target>;
+  constexpr int d = KB::dim;
+  using MatD = Mat<double, d, d>;
+  const MatD P = KB::template unpack<double>(p);
+  const MatD A = kb.target.A_c();
+  // ΛP = Hᵀ W H P: only the position rows are non-zero (H = [I 0 ...]).
+  MatD LP = MatD::Zero();
+  LP.template topRows<3>().noalias() = W * P.template topRows<3>();
+  MatD AP;
+  AP.noalias() = A * P;
+  MatD f = AP + AP.transpose() + kb.target.Q_c();
+  f.noalias() -= P * LP;
   CovarianceRate<Target> out;
-  for (int i = 0; i < np; ++i) {
-    out.f(i) = fd(i).a;
-    out.dp.row(i) = fd(i).d.template head<np>().transpose();
-    out.dW.row(i) = fd(i).d.template tail<6>().transpose();
+  out.f = KB::template pack<double>(f);
+  for (int i = 0; i < d; ++i) {
+    for (int j = i; j < d; ++j) {
+      MatD S = MatD::Zero();
+      S.col(j) += A.col(i);
+      S.row(i) -= LP.row(j);
+      if (i != j) {
+        S.col(i) += A.col(j);
+        S.row(j) -= LP.row(i);
+      }
+      out.dp.col(KB::index(i, j)) = KB::template pack<double>((S + S.transpose()).eval());
+    }
+  }
+  for (int e = 0; e < 6; ++e) {
+    const int r = detail::kSym3Row[e], c = detail::kSym3Col[e];
+    MatD D;
+    D.noalias() = -P.col(r) * P.row(c);
+    if (r != c) D.noalias() -= P.col(c) * P.row(r);
+    out.dW.col(e) = KB::template pack<double>(D);
   }
   return out;
 }
+
+/// Backward-Euler step of the covariance ODE with the information W held at the
+/// interval's end: solves X - p - h f_P(X, W) = 0 by Newton's method, which for
+/// this Riccati equation is the Newton-Kleinman iteration: from any symmetric
+/// positive definite guess the iterates stay positive definite and converge
+/// (monotonically after the first) when p is positive definite and W ⪰ 0.
+template <TargetMotionModel Target>
+struct CovarianceStep {
+  static constexpr int np = KalmanBucy<Target>::n;
+  Vec<double, np> p_next;
+  CovarianceRate<Target> rate;   ///< f_P and its Jacobians at p_next
+  bool converged = false;
+
+  /// Newton iterations allowed; from a guess far above the solution the error
+  /// first halves per iteration, then falls quadratically (1 → 1e-3 in ~15).
+  static constexpr int kMaxNewton = 40;
+
+  void solve(const KalmanBucy<Target>& kb, const Vec<double, np>& p, const Mat3<double>& W, double h,
+             const Vec<double, np>* guess) {
+    p_next = guess && guess->allFinite() ? *guess : p;
+    rate = covariance_rate(kb, p_next, W);
+    converged = false;
+    for (int it = 0; it < kMaxNewton; ++it) {
+      const Vec<double, np> G = p_next - p - h * rate.f;
+      const Mat<double, np, np> J = Mat<double, np, np>::Identity() - h * rate.dp;
+      const Vec<double, np> dX = J.partialPivLu().solve(G);
+      p_next -= dX;
+      rate = covariance_rate(kb, p_next, W);
+      if (dX.norm() <= 1e-12 * (1e-6 + p_next.norm())) {
+        converged = p_next.allFinite();
+        break;
+      }
+    }
+  }
+};
 
 /// Block sensitivities of one agent's share of a coupled step.
 template <TrackingAgent A, int NP>
@@ -133,14 +180,12 @@ class CoupledStep {
     CovarianceStepStatus status = CovarianceStepStatus::Converged;
   };
 
-  /// Newton iterations allowed for the implicit covariance step.
-  static constexpr int kMaxNewton = 12;
-
   /// Steps x (stacked team state) and p (packed covariance) over h with the inputs
-  /// u held; the camera information at the end uses target_end.
+  /// u held; the camera information at the end uses target_end. `p_guess` starts
+  /// the implicit solve (the previous plan's p at the interval's end is ideal).
   static void step(const TeamT& team, const KalmanBucy<Target>& kb, const Vec<double, TeamT::nx>& x,
                    const Vec<double, TeamT::nu>& u, const Vec<double, np>& p, const Vec3<double>& target_end,
-                   double h, Result& out) {
+                   double h, Result& out, const Vec<double, np>* p_guess = nullptr) {
     Mat3<double> W = Mat3<double>::Zero();
     TeamT::for_each_agent([&](auto I) {
       using A = Agent<I>;
@@ -153,36 +198,23 @@ class CoupledStep {
       W += b.end_information.W;
     });
 
-    // Backward Euler: solve G(X) = X - p - h f_P(X, W) = 0 by Newton from X = p.
-    Vec<double, np> X = p;
-    CovarianceRate<Target> rate = covariance_rate(kb, X, W);
-    Mat<double, np, np> J;
-    out.status = CovarianceStepStatus::NotConverged;
-    for (int it = 0; it < kMaxNewton; ++it) {
-      const Vec<double, np> G = X - p - h * rate.f;
-      J = Mat<double, np, np>::Identity() - h * rate.dp;
-      const Vec<double, np> dX = J.partialPivLu().solve(G);
-      X -= dX;
-      rate = covariance_rate(kb, X, W);
-      if (dX.norm() <= 1e-13 * (1.0 + X.norm())) {
-        out.status = CovarianceStepStatus::Converged;
-        break;
-      }
-    }
+    CovarianceStep<Target> cov;
+    cov.solve(kb, p, W, h, p_guess);
+    out.status = cov.converged ? CovarianceStepStatus::Converged : CovarianceStepStatus::NotConverged;
     // Implicit function theorem at the solution: (I - h ∂f/∂X) dX = dp + h ∂f/∂W dW.
-    J = Mat<double, np, np>::Identity() - h * rate.dp;
+    const Mat<double, np, np> J = Mat<double, np, np>::Identity() - h * cov.rate.dp;
     const auto lu = J.partialPivLu();
-    out.p_next = X;
+    out.p_next = cov.p_next;
     out.P_p = lu.solve(Mat<double, np, np>::Identity());
-    const Mat<double, np, 6> dX_dW = lu.solve((h * rate.dW).eval());
+    const Mat<double, np, 6> dX_dW = lu.solve((h * cov.rate.dW).eval());
     TeamT::for_each_agent([&](auto I) {
       using A = Agent<I>;
       auto& b = std::get<I>(out.agents);
-      const Mat<double, np, 7> dX_dz = dX_dW * b.end_information.dW_dz;
-      b.P_x.noalias() = dX_dz.template leftCols<3>() * b.A_x.template middleRows<3>(A::ip);
-      b.P_x.noalias() += dX_dz.template rightCols<4>() * b.A_x.template middleRows<4>(A::iq);
-      b.P_u.noalias() = dX_dz.template leftCols<3>() * b.B_u.template middleRows<3>(A::ip);
-      b.P_u.noalias() += dX_dz.template rightCols<4>() * b.B_u.template middleRows<4>(A::iq);
+      const Mat<double, np, 7> dX_dz = dX_dW.lazyProduct(b.end_information.dW_dz);
+      b.P_x.noalias() = dX_dz.template leftCols<3>().lazyProduct(b.A_x.template middleRows<3>(A::ip));
+      b.P_x.noalias() += dX_dz.template rightCols<4>().lazyProduct(b.A_x.template middleRows<4>(A::iq));
+      b.P_u.noalias() = dX_dz.template leftCols<3>().lazyProduct(b.B_u.template middleRows<3>(A::ip));
+      b.P_u.noalias() += dX_dz.template rightCols<4>().lazyProduct(b.B_u.template middleRows<4>(A::iq));
     });
   }
 };

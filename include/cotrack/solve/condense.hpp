@@ -14,6 +14,8 @@
 // couple agents (perception, avoidance) are few residual rows per node and are
 // condensed as rows R_k = L_P Γ_P(k, ·) + Σ_a L_a Γ_a(k, ·), then H += Σ R_kᵀ R_k.
 // Cost per agent is O(N² nx_a² nu_a); coupling adds O(N² rows · n).
+// The blocks are small and fixed-size, so products are evaluated coefficient-wise
+// (lazyProduct): Eigen's blocked GEMM path costs more in packing than it saves here.
 
 #include <vector>
 
@@ -49,9 +51,9 @@ class AgentCondensing {
       for (int k = j + 1; k < N; ++k) {
         const MatXU& G = gamma_[lower_block_index(k, j)];
         MatPU& GP_next = gamma_p_[lower_block_index(k + 1, j)];
-        GP_next.noalias() = A_PP[k] * gamma_p_[lower_block_index(k, j)];
-        GP_next.noalias() += A_P[k] * G;
-        gamma_[lower_block_index(k + 1, j)].noalias() = A[k] * G;
+        GP_next.noalias() = A_PP[k].lazyProduct(gamma_p_[lower_block_index(k, j)]);
+        GP_next.noalias() += A_P[k].lazyProduct(G);
+        gamma_[lower_block_index(k + 1, j)].noalias() = A[k].lazyProduct(G);
       }
     }
   }
@@ -63,14 +65,14 @@ class AgentCondensing {
     Mat<double, NX, NU> W, W_next;
     for (int j = 0; j < N; ++j) {
       // W_N = Q_N Γ(N, j); walk back to W_{j+1}, emitting H(i, j) = B_iᵀ W_{i+1}.
-      W_next.noalias() = Q[N] * gamma(N, j);
+      W_next.noalias() = Q[N].lazyProduct(gamma(N, j));
       for (int i = N - 1; i >= j; --i) {
-        const Mat<double, NU, NU> Hij = B[i].transpose() * W_next;
+        const Mat<double, NU, NU> Hij = B[i].transpose().lazyProduct(W_next);
         H.template block<NU, NU>(i * nu_total + offset, j * nu_total + offset) += Hij;
         if (i != j) H.template block<NU, NU>(j * nu_total + offset, i * nu_total + offset) += Hij.transpose();
         if (i > j) {
-          W.noalias() = Q[i] * gamma(i, j);
-          W.noalias() += A[i].transpose() * W_next;
+          W.noalias() = Q[i].lazyProduct(gamma(i, j));
+          W.noalias() += A[i].transpose().lazyProduct(W_next);
           W_next = W;
         }
       }

@@ -123,6 +123,10 @@ struct NmpcResult {
   QpStatus qp_status = QpStatus::Solved;
   int qp_iterations = 0;           ///< summed over SQP iterations
   int sqp_iterations = 0;
+  /// True when some rotor-force bound was out of reach within the horizon (the
+  /// state started outside the bounds further than the rate limits can undo);
+  /// those rows were relaxed to the reachable band so the QP stays feasible.
+  bool bounds_relaxed = false;
   NmpcCost cost{};                 ///< at the last linearisation point
   double step_norm = 0;            ///< ‖Δu‖ of the last QP step
   double prepare_us = 0;           ///< time in preparation (shift, linearise, condense) [µs]
@@ -139,6 +143,8 @@ class TrackingNmpc {
  public:
   static_assert(N >= 2, "TrackingNmpc needs at least 2 shooting intervals");
   using Covariance = KalmanBucy<Target>;
+  using TeamType = TeamT;
+  using TargetType = Target;
   static constexpr int K = TeamT::size;
   static constexpr int nx = TeamT::nx;      ///< stacked team state
   static constexpr int nu = TeamT::nu;      ///< stacked team input
@@ -316,7 +322,7 @@ class TrackingNmpc {
         return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
       }
       const auto tq = Clock::now();
-      build_gradient_and_bounds(x0, p0);
+      result.bounds_relaxed = build_gradient_and_bounds(x0, p0) || result.bounds_relaxed;
       const QpInfo info = qp_.solve(H_, g_, A_, lb_, ub_, lbA_, ubA_);
       result.qp_us += micros(tq);
       result.qp_iterations += info.iterations;
@@ -465,7 +471,6 @@ class TrackingNmpc {
     std::array<Mat<double, np, np>, N> P_p;
     std::array<Vec<double, np>, N> p_defect;
     std::array<Vec<double, np>, N + 1> zp;
-    std::array<Vec<double, np>, N + 1> dp;
     AgentTuple agents;
     typename Step::Result step;
     Eigen::VectorXd coupling_r;     // coupling residual values, (N+1)·rows_per_node
@@ -617,7 +622,7 @@ class TrackingNmpc {
     const auto t0 = Clock::now();
     Workspace& w = *ws_;
     for (int k = 0; k < N; ++k) {
-      Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, w.step);
+      Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, w.step, &w.p[k + 1]);
       w.P_p[k] = w.step.P_p;
       w.p_defect[k] = w.step.p_next - w.p[k + 1];
       TeamT::for_each_agent([&](auto I) {
@@ -701,7 +706,7 @@ class TrackingNmpc {
     J.template middleRows<3>(15) = lin.A.template middleRows<3>(A::iw);
     r.array() *= a.sqrt_weights.array();
     J.array().colwise() *= a.sqrt_weights.array();
-    a.Q[k].noalias() = J.transpose() * J;
+    a.Q[k].noalias() = J.transpose().lazyProduct(J);
     a.q[k].noalias() = J.transpose() * r;
     w.reference_cost[k][I] = r.squaredNorm();
   }
@@ -887,9 +892,9 @@ class TrackingNmpc {
         auto& a = std::get<I>(w.agents);
         for (int j = 0; j < k; ++j) {
           coupling_rows_.block(row0, j * nu + off, rows_per_node_, A::nu).noalias() =
-              w.coupling_p.middleRows(row0, rows_per_node_) * a.condensing.gamma_p(k, j);
+              w.coupling_p.middleRows(row0, rows_per_node_).lazyProduct(a.condensing.gamma_p(k, j));
           coupling_rows_.block(row0, j * nu + off, rows_per_node_, A::nu).noalias() +=
-              a.coupling_x.middleRows(row0, rows_per_node_) * a.condensing.gamma(k, j);
+              a.coupling_x.middleRows(row0, rows_per_node_).lazyProduct(a.condensing.gamma(k, j));
         }
       });
     }
@@ -900,8 +905,9 @@ class TrackingNmpc {
   /// g(Δx0) and the bounds, for the measured x0: propagates the zero-input
   /// prediction z (initial change plus the multiple-shooting gaps) and the cost
   /// slopes along it.
-  void build_gradient_and_bounds(const State& x0, const Vec<double, np>& p0) {
+  bool build_gradient_and_bounds(const State& x0, const Vec<double, np>& p0) {
     Workspace& w = *ws_;
+    bool relaxed = false;
     w.zp[0] = p0 - w.p[0];
     TeamT::for_each_agent([&](auto I) {
       using A = Agent<I>;
@@ -957,13 +963,24 @@ class TrackingNmpc {
           // γ_k = gamma + Δγ_k with Δγ_k ∈ h Σ_{j<k} [lb_j, ub_j]; keep the row feasible.
           double lo = a.gamma_min(r) - gamma(r);
           double hi = a.gamma_max(r) - gamma(r);
-          lo = std::min(lo, reach_hi(r));
-          hi = std::max(hi, reach_lo(r));
+          // An unreachable side moves to 5 % inside the reachable band, not onto its
+          // edge, which would make the row coincide with all rate bounds at once.
+          const double margin = 0.05 * (reach_hi(r) - reach_lo(r));
+          if (lo > reach_hi(r)) {
+            lo = reach_hi(r) - margin;
+            relaxed = true;
+          }
+          if (hi < reach_lo(r)) {
+            hi = reach_lo(r) + margin;
+            relaxed = true;
+          }
+          hi = std::max(hi, lo);
           lbA_((k - 1) * nu + off + r) = lo;
           ubA_((k - 1) * nu + off + r) = hi;
         }
       }
     });
+    return relaxed;
   }
 
   /// coupling_now_ = linearised coupling residual at node k along the zero-input prediction.
@@ -979,24 +996,22 @@ class TrackingNmpc {
     });
   }
 
-  /// Full step: u += Δu, x += Δx from the linear rollout Δx_k+1 = A Δx_k + B Δu_k + d_k.
+  /// Full step: u += Δu and agent states x += Δx from the linear rollout
+  /// Δx_k+1 = A Δx_k + B Δu_k + d_k. The covariance is not stepped linearly (that
+  /// can leave the positive definite cone): it is re-simulated along the new
+  /// agent trajectory from the measured P0, so its nodes stay SPD and gap-free.
   bool apply_step(const State& x0, const Vec<double, np>& p0) {
     Workspace& w = *ws_;
-    w.dp[0] = p0 - w.p[0];
     TeamT::for_each_agent([&](auto I) {
       auto& a = std::get<I>(w.agents);
       a.dx[0] = a.z[0];
     });
     for (int k = 0; k < N; ++k) {
-      w.dp[k + 1].noalias() = w.P_p[k] * w.dp[k];
-      w.dp[k + 1] += w.p_defect[k];
       TeamT::for_each_agent([&](auto I) {
         using A = Agent<I>;
         constexpr int off = TeamT::template u_offset<I>;
         auto& a = std::get<I>(w.agents);
         const Vec<double, A::nu> du = du_.template segment<A::nu>(k * nu + off);
-        w.dp[k + 1].noalias() += a.P_x[k] * a.dx[k];
-        w.dp[k + 1].noalias() += a.P_u[k] * du;
         a.dx[k + 1].noalias() = a.A_x[k] * a.dx[k];
         a.dx[k + 1].noalias() += a.B_u[k] * du;
         a.dx[k + 1] += a.defect[k];
@@ -1008,14 +1023,32 @@ class TrackingNmpc {
         using A = Agent<I>;
         w.x[k].template segment<A::nx>(TeamT::template x_offset<I>) += std::get<I>(w.agents).dx[k];
       });
-      w.p[k] += w.dp[k];
       if (k < N) w.u[k] += du_.template segment<nu>(k * nu);
-      ok = ok && w.x[k].allFinite() && w.p[k].allFinite();
+      ok = ok && w.x[k].allFinite();
     }
     w.x[0] = x0;
-    w.p[0] = p0;
     normalize_quaternions();
-    return ok;
+    return ok && resimulate_covariance(p0);
+  }
+
+  /// p_0 = p0, p_k+1 = backward-Euler step with the information at the planned x_k+1.
+  bool resimulate_covariance(const Vec<double, np>& p0) {
+    Workspace& w = *ws_;
+    w.p[0] = p0;
+    CovarianceStep<Target> cov;
+    for (int k = 0; k < N; ++k) {
+      Mat3<double> W = Mat3<double>::Zero();
+      TeamT::for_each_agent([&](auto I) {
+        using A = Agent<I>;
+        const auto xa = w.x[k + 1].template segment<A::nx>(TeamT::template x_offset<I>);
+        W += team_.cameras[I].template information<double>(xa.template segment<3>(A::ip), xa.template segment<4>(A::iq),
+                                                           target_.col(k + 1));
+      });
+      cov.solve(covariance_, w.p[k], W, h_, &w.p[k + 1]);
+      if (!cov.converged) return false;
+      w.p[k + 1] = cov.p_next;
+    }
+    return true;
   }
 
   /// u_0 and the force command from the plan's first input, clipped to the bounds.
