@@ -93,7 +93,7 @@ struct KnownQp {
   VectorXd x, zb, zr;
 };
 
-KnownQp make_known_qp(int n, int m, double active_share, unsigned seed) {
+KnownQp make_known_qp(int n, int m, double active_share, unsigned seed, bool banded = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0), pos(0.2, 1.5);
   std::bernoulli_distribution coin(0.5), rare(0.1);
@@ -102,6 +102,13 @@ KnownQp make_known_qp(int n, int m, double active_share, unsigned seed) {
   MatrixXd M = MatrixXd::NullaryExpr(n, n, [&] { return u(rng); });
   p.H = M.transpose() * M / n + 0.05 * MatrixXd::Identity(n, n);
   p.A = MatrixXd::NullaryExpr(m, n, [&] { return u(rng); });
+  if (banded) {  // rows with leading and trailing zeros, like condensed-MPC rows
+    for (int r = 0; r < m; ++r) {
+      const int first = (r * n) / (2 * m), last = std::min(n, first + 1 + (r * 7) % (n / 2 + 1));
+      for (int c = 0; c < n; ++c)
+        if (c < first || c >= last) p.A(r, c) = 0.0;
+    }
+  }
   q.x = VectorXd::NullaryExpr(n, [&] { return u(rng); });
   q.zb = VectorXd::Zero(n);
   q.zr = VectorXd::Zero(m);
@@ -253,6 +260,17 @@ void test_known_solutions() {
       check_solution(s, q.p, warm);
       CHECK(warm.iterations <= 1);
     }
+  }
+}
+
+// Sparse row profiles take the solver's profile-skipping products.
+void test_banded_rows() {
+  for (unsigned seed = 200; seed < 204; ++seed) {
+    const KnownQp q = make_known_qp(60, 70, 0.3, seed, true);
+    ActiveSetQp<> s(60, 70);
+    const QpInfo info = solve(s, q.p);
+    check_solution(s, q.p, info);
+    CHECK((s.solution() - q.x).cwiseAbs().maxCoeff() <= 1e-7 * (1 + q.x.cwiseAbs().maxCoeff()));
   }
 }
 
@@ -624,6 +642,7 @@ void test_no_allocation() {
 
 int main() {
   test_known_solutions();
+  test_banded_rows();
   test_brute_force();
   test_reference_files();
   test_infeasible();

@@ -208,6 +208,8 @@ class ActiveSetQp {
         state_(n + m),
         ws_(n),
         queue_(n),
+        rstart_(m),
+        rend_(m),
         user_state_(n + m),
         cand_(n + m),
         cand_side_(n + m),
@@ -241,6 +243,8 @@ class ActiveSetQp {
     state_.setZero();
     ws_.setZero();
     queue_.setZero();
+    rstart_.setZero();
+    rend_.setZero();
     user_state_.setZero();
     cand_.setZero();
     cand_side_.setZero();
@@ -266,10 +270,7 @@ class ActiveSetQp {
     a_ = A;
     // NaN or inf in H stops the factorisation; only then is H scanned for them
     if (!factorize()) return fail(h_.allFinite() ? QpStatus::NumericalFailure : QpStatus::InvalidInput);
-    for (int r = 0; r < m_; ++r) {
-      const double s = a_.row(r).cwiseAbs().maxCoeff();
-      scale_(n_ + r) = s > 0.0 ? s : 1.0;
-    }
+    scan_rows();
     cached_.setZero();
     ycached_.setZero();
     matrices_valid_ = true;
@@ -414,7 +415,7 @@ class ActiveSetQp {
     detail::lower_solve_in_place(l_, dinv_, x0_);
     detail::lower_transpose_solve_in_place(l_, dinv_, x0_);
     v0_.head(n_) = x0_;
-    if (m_ > 0) v0_.tail(m_).noalias() = a_ * x0_;
+    row_values(x0_, v0_);
     return v0_.allFinite();
   }
 
@@ -461,7 +462,7 @@ class ActiveSetQp {
       t /= norm;
     } else {
       col = a_.row(k - n_).transpose();
-      detail::lower_solve_in_place(l_, dinv_, col);
+      detail::lower_solve_in_place(l_, dinv_, col, rstart_(k - n_));
       norm = col.norm();
       if (norm > 1e-150) col /= norm;
     }
@@ -483,7 +484,43 @@ class ActiveSetQp {
   // c_kᵀ y for constraint k (a unit vector for a bound).
   template <class V>
   double normal_dot(int k, const V& y) const noexcept {
-    return k < n_ ? y(k) : a_.row(k - n_).dot(y);
+    if (k < n_) return y(k);
+    const int r = k - n_, s = rstart_(r), len = rend_(r) - s;
+    return a_.row(r).segment(s, len).dot(y.segment(s, len));
+  }
+
+  // Per row: largest |coefficient| (tolerance scale) and the first and one
+  // past the last non-zero column. Condensed MPC rows (cumulative sums of the
+  // inputs) are about half zeros, so products with A skip them when the
+  // profile covers less than ¾ of A.
+  void scan_rows() noexcept {
+    long covered = 0;
+    for (int r = 0; r < m_; ++r) {
+      const auto row = a_.row(r);
+      const double s = row.cwiseAbs().maxCoeff();
+      scale_(n_ + r) = s > 0.0 ? s : 1.0;
+      int first = 0, last = n_;
+      while (first < n_ && row(first) == 0.0) ++first;
+      while (last > first && row(last - 1) == 0.0) --last;
+      rstart_(r) = first;
+      rend_(r) = last;
+      covered += last - first;
+    }
+    use_profile_ = 4 * covered < 3 * static_cast<long>(m_) * n_;
+  }
+
+  // v.tail(m) = A x, skipping the rows' leading and trailing zeros.
+  template <class X, class V>
+  void row_values(const X& x, V& v) const noexcept {
+    if (m_ == 0) return;
+    if (!use_profile_) {
+      v.tail(m_).noalias() = a_ * x;
+      return;
+    }
+    for (int r = 0; r < m_; ++r) {
+      const int s = rstart_(r), len = rend_(r) - s;
+      v(n_ + r) = len > 0 ? a_.row(r).segment(s, len).dot(x.segment(s, len)) : 0.0;
+    }
   }
 
   // Right-hand side of constraint k on the given side in the u-space:
@@ -743,7 +780,7 @@ class ActiveSetQp {
     x_ = x0_;
     if (q_ > 0) x_.noalias() -= yw_.leftCols(q_) * lam_.head(q_);
     v_.head(n_) = x_;
-    if (m_ > 0) v_.tail(m_).noalias() = a_ * x_;
+    row_values(x_, v_);
   }
 
   // Multipliers in original units and the KKT residuals.
@@ -818,6 +855,8 @@ class ActiveSetQp {
   TotalVector v0_, v_, mnorm_, scale_;
   TotalInts cached_, ycached_, state_;
   IndexVector ws_, queue_;
+  Eigen::Matrix<int, detail::qp_vector_size(NC), 1> rstart_, rend_;  // non-zero column range per row
+  bool use_profile_ = false;
   TotalInts user_state_;
   TotalInts cand_, cand_side_;
   TotalVector cand_lam_;
