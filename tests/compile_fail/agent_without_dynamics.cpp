@@ -1,4 +1,4 @@
-// expect: DynamicModel
+// expect: every agent needs a dynamics function
 // A vehicle type without a dynamics function must be refused by Team with a
 // message that names the requirement it misses (STYLE.md item 13).
 #include <cotrack/ocp/team.hpp>

@@ -49,10 +49,22 @@ constexpr std::array<int, K> exclusive_prefix_sum(const std::array<int, K>& size
 /// Team<A1, A2, ...>: agents held by value (agent i has type Agent<i>), one Camera
 /// each. Agent i's state is x.segment<Agent<i>::nx>(x_offset<i>) of the stacked
 /// team state, its input u.segment<Agent<i>::nu>(u_offset<i>).
-template <TrackingAgent... Agents>
+template <class... Agents>
 class Team {
- public:
+  // Checked one requirement at a time so that the first error names what is missing.
   static_assert(sizeof...(Agents) > 0, "cotrack::Team needs at least one agent");
+  static_assert((DynamicModel<Agents> && ...),
+                "cotrack::Team: every agent needs a dynamics function: static constexpr int nx, nu and "
+                "template <class S> Vec<S, nx> dynamics(const Vec<S, nx>&, const Vec<S, nu>&) const "
+                "(concept cotrack::DynamicModel)");
+  static_assert((AnalyticallyLinearizable<Agents> && ...),
+                "cotrack::Team: every agent needs Linearization<nx, nu> linearize(x, u) const "
+                "(concept cotrack::AnalyticallyLinearizable)");
+  static_assert((TrackingAgent<Agents> && ...),
+                "cotrack::Team: every agent needs state offsets ip, iq, iv, iw, ig, params.gamma_min/max and "
+                "rate_min/max, hover_forces() and hover_state(p) (concept cotrack::TrackingAgent)");
+
+ public:
 
   static constexpr int size = static_cast<int>(sizeof...(Agents));
   static constexpr int nx = (Agents::nx + ...);
@@ -110,7 +122,7 @@ Team<Repeat<A, I>...> homogeneous_team(std::integer_sequence<int, I...>);
 }  // namespace detail
 
 /// K agents of one model type (each still has its own parameters and camera).
-template <TrackingAgent A, int K>
+template <class A, int K>
 using HomogeneousTeam = decltype(detail::homogeneous_team<A>(std::make_integer_sequence<int, K>{}));
 
 }  // namespace cotrack

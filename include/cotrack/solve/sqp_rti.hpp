@@ -865,7 +865,7 @@ class TrackingNmpc {
   void condense() {
     Workspace& w = *ws_;
     H_.setZero();
-    A_.setZero();
+    const bool build_rows = !force_rows_built_;
     TeamT::for_each_agent([&](auto I) {
       using A = Agent<I>;
       constexpr int au = A::nu;
@@ -876,12 +876,16 @@ class TrackingNmpc {
       const double wu = a.sqrt_input_weight * a.sqrt_input_weight;
       for (int j = 0; j < N; ++j)
         for (int r = 0; r < au; ++r) H_(j * nu + off + r, j * nu + off + r) += wu;
-      // Rotor-force rows γ_a,k = γ_a,k(plan) + Δγ_a,k for k = 1..N.
-      for (int k = 1; k <= N; ++k)
-        for (int j = 0; j < k; ++j)
-          A_.template block<au, au>((k - 1) * nu + off, j * nu + off) =
-              a.condensing.gamma(k, j).template middleRows<au>(A::ig);
+      // Rotor-force rows γ_a,k = γ_a,k(plan) + Δγ_a,k for k = 1..N. Since γ̇ = u
+      // exactly (TrackingAgent), these rows are h·(cumulative sums) at every
+      // linearisation point: built once.
+      if (build_rows)
+        for (int k = 1; k <= N; ++k)
+          for (int j = 0; j < k; ++j)
+            A_.template block<au, au>((k - 1) * nu + off, j * nu + off) =
+                a.condensing.gamma(k, j).template middleRows<au>(A::ig);
     });
+    force_rows_built_ = true;
     // Coupling rows R_k = L_P Γ_P(k, ·) + Σ_a L_a Γ_a(k, ·); node 0 has no Δu.
     coupling_rows_.setZero();
     for (int k = 1; k <= N; ++k) {
@@ -1112,6 +1116,7 @@ class TrackingNmpc {
   NmpcCost cost_{};
   double last_prepare_us_ = 0, last_linearize_us_ = 0, last_condense_us_ = 0;
   bool initialized_ = false;
+  bool force_rows_built_ = false;
   bool prepared_ = false;
   bool pending_shift_ = false;
 };
