@@ -6,7 +6,8 @@
 // "Solve" cases call solve() and so include the Cholesky factorisation of H, as
 // in the NMPC where the Gauss-Newton Hessian changes every step; "Resolve" cases
 // call resolve_same_matrices(), the like-for-like comparison with a solver's
-// warm re-solve on unchanged matrices.
+// warm re-solve on unchanged matrices; "Feedback" cases time only the
+// resolve after an untimed set_matrices() with a changed H (the RTI split).
 #include <benchmark/benchmark.h>
 
 #include <cotrack/solve/active_set_qp.hpp>
@@ -150,17 +151,41 @@ void run_perturbed(benchmark::State& state, const QpProblem& p, bool same_matric
     state.SkipWithError("not solved");
 }
 
+// Real-time-iteration split: set_matrices() (preparation, untimed) with a
+// Hessian that changes every step, then the timed feedback re-solve for the
+// neighbouring g. Alternates two problems as run_perturbed does.
+void run_feedback(benchmark::State& state, const QpProblem& p) {
+  QpProblem q = perturbed(p);
+  q.H *= 1.001;
+  ActiveSetQp<> s(p.num_variables(), p.num_constraints());
+  solve(s, q);
+  cotrack::QpInfo info;
+  bool flip = false;
+  for (auto _ : state) {
+    const QpProblem& r = flip ? q : p;
+    flip = !flip;
+    state.PauseTiming();
+    s.set_matrices(r.H, r.A);
+    state.ResumeTiming();
+    info = s.resolve_same_matrices(r.g, r.lb, r.ub, r.lbA, r.ubA);
+    benchmark::DoNotOptimize(s.solution().data());
+  }
+  report(state, info);
+}
+
 #define COTRACK_QP_REFERENCE(name)                                                                          \
   void BM_##name##_Cold(benchmark::State& s) { run_cold(s, reference(#name ".qp")); }                      \
   void BM_##name##_WarmSolve(benchmark::State& s) { run_warm_solve(s, reference(#name ".qp")); }           \
   void BM_##name##_WarmResolve(benchmark::State& s) { run_warm_resolve(s, reference(#name ".qp")); }       \
   void BM_##name##_PerturbedSolve(benchmark::State& s) { run_perturbed(s, reference(#name ".qp"), false); } \
   void BM_##name##_PerturbedResolve(benchmark::State& s) { run_perturbed(s, reference(#name ".qp"), true); } \
+  void BM_##name##_Feedback(benchmark::State& s) { run_feedback(s, reference(#name ".qp")); }               \
   BENCHMARK(BM_##name##_Cold)->Unit(benchmark::kMicrosecond);                                               \
   BENCHMARK(BM_##name##_WarmSolve)->Unit(benchmark::kMicrosecond);                                          \
   BENCHMARK(BM_##name##_WarmResolve)->Unit(benchmark::kMicrosecond);                                        \
   BENCHMARK(BM_##name##_PerturbedSolve)->Unit(benchmark::kMicrosecond);                                     \
-  BENCHMARK(BM_##name##_PerturbedResolve)->Unit(benchmark::kMicrosecond)
+  BENCHMARK(BM_##name##_PerturbedResolve)->Unit(benchmark::kMicrosecond);                                   \
+  BENCHMARK(BM_##name##_Feedback)->Unit(benchmark::kMicrosecond)
 
 COTRACK_QP_REFERENCE(quad_nu4);
 COTRACK_QP_REFERENCE(quad_nu8);
@@ -177,6 +202,10 @@ void BM_MpcSweep_PerturbedSolve(benchmark::State& state) {
 void BM_MpcSweep_PerturbedResolve(benchmark::State& state) {
   run_perturbed(state, mpc_problem(static_cast<int>(state.range(0)), 1), true);
 }
+void BM_MpcSweep_Feedback(benchmark::State& state) {
+  run_feedback(state, mpc_problem(static_cast<int>(state.range(0)), 1));
+}
+BENCHMARK(BM_MpcSweep_Feedback)->DenseRange(40, 320, 40)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_MpcSweep_Cold)->DenseRange(40, 320, 40)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_MpcSweep_WarmSolve)->DenseRange(40, 320, 40)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_MpcSweep_PerturbedSolve)->DenseRange(40, 320, 40)->Unit(benchmark::kMicrosecond);

@@ -365,6 +365,20 @@ void test_reference_files() {
     std::printf("%s: cold %d iterations, warm (perturbed g) %d, resolve %d\n", ref.file, qcold.iterations,
                 qwarm.iterations, qre.iterations);
 
+    // real-time-iteration split: preparation with a changed Hessian, then the
+    // feedback re-solve for the new g; same answer as a full solve
+    QpProblem h2 = q;
+    h2.H *= 1.002;
+    CHECK(s.set_matrices(h2.H, h2.A) == QpStatus::Solved);
+    const QpInfo fb = s.resolve_same_matrices(h2.g, h2.lb, h2.ub, h2.lbA, h2.ubA);
+    check_solution(s, h2, fb);
+    ActiveSetQp<> full(p.num_variables(), p.num_constraints());
+    const QpInfo fi = solve(full, h2);
+    CHECK_NEAR(fb.objective, fi.objective, 1e-9 * std::abs(fi.objective));
+    CHECK(fb.iterations <= fi.iterations);
+    CHECK(s.set_matrices(h2.H, h2.A.topRows(3)) == QpStatus::InvalidInput);
+    CHECK(s.resolve_same_matrices(h2.g, h2.lb, h2.ub, h2.lbA, h2.ubA).status == QpStatus::InvalidInput);
+
     // the iteration cap returns a finite iterate, flagged
     QpSettings capped;
     capped.max_iterations = 3;
@@ -610,6 +624,7 @@ void test_no_allocation() {
   const KnownQp k = make_known_qp(200, 300, 0.15, 3);
   KnownQp k2 = k;
   k2.p.g *= 1.01;
+  k2.p.H *= 1.01;
   ActiveSetQp<> s(200, 300);
   ActiveSetQp<> t(200, 300);
   QpInfo a, b, c, d;
@@ -619,6 +634,8 @@ void test_no_allocation() {
     a = solve(s, k.p);                                                       // cold
     b = solve(s, k2.p);                                                      // warm, new matrices
     c = s.resolve_same_matrices(k.p.g, k.p.lb, k.p.ub, k.p.lbA, k.p.ubA);  // warm, same matrices
+    s.set_matrices(k2.p.H, k2.p.A);                                            // preparation phase
+    c = s.resolve_same_matrices(k.p.g, k.p.lb, k.p.ub, k.p.lbA, k.p.ubA);  // feedback phase
     s.reset();
     d = solve(t, k.p);
     allocations = count.allocations();

@@ -231,8 +231,8 @@ class ActiveSetQp {
     lam_.setZero();
     lamstar_.setZero();
     zb_.setZero();
-    lo_.setZero();
-    hi_.setZero();
+    lo_.setConstant(-std::numeric_limits<double>::infinity());
+    hi_.setConstant(std::numeric_limits<double>::infinity());
     zr_.setZero();
     v0_.setZero();
     v_.setZero();
@@ -263,21 +263,30 @@ class ActiveSetQp {
                const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& lb,
                const Eigen::Ref<const Eigen::VectorXd>& ub, const Eigen::Ref<const Eigen::VectorXd>& lbA,
                const Eigen::Ref<const Eigen::VectorXd>& ubA) noexcept {
-    matrices_valid_ = false;
-    if (H.rows() != n_ || H.cols() != n_ || A.rows() != m_ || (m_ > 0 && A.cols() != n_))
-      return fail(QpStatus::InvalidInput);
-    h_ = H;
-    a_ = A;
-    // NaN or inf in H stops the factorisation; only then is H scanned for them
-    if (!factorize()) return fail(h_.allFinite() ? QpStatus::NumericalFailure : QpStatus::InvalidInput);
-    scan_rows();
-    cached_.setZero();
-    ycached_.setZero();
-    matrices_valid_ = true;
+    const QpStatus mats = load_matrices(H, A);
+    if (mats != QpStatus::Solved) return fail(mats);
     const QpStatus data = load_vectors(g, lb, ub, lbA, ubA);
     if (data != QpStatus::Solved) return fail(data);
     rebuild_working_set();
     return run_proximal();
+  }
+
+  /// Preparation phase of a real-time iteration: takes new H and A, factorises
+  /// H and rebuilds the warm working set's factors for them (with the previous
+  /// bounds), so that the following resolve_same_matrices(g, bounds) — the
+  /// feedback phase, once the new state is known — costs only its O(n² + mn)
+  /// per active-set change. Returns Solved when the matrices are accepted, else
+  /// InvalidInput (sizes, NaN/inf) or NumericalFailure (H indefinite even after
+  /// regularisation); then resolve_same_matrices() returns InvalidInput.
+  QpStatus set_matrices(const Eigen::Ref<const Eigen::MatrixXd>& H,
+                        const Eigen::Ref<const Eigen::MatrixXd>& A) noexcept {
+    const QpStatus mats = load_matrices(H, A);
+    if (mats != QpStatus::Solved) {
+      fail(mats);
+      return mats;
+    }
+    rebuild_working_set();  // right-hand sides are refreshed by the resolve
+    return QpStatus::Solved;
   }
 
   /// Same as solve() for new g and bounds, with H and A declared identical to
@@ -365,6 +374,22 @@ class ActiveSetQp {
   int working_set_size() const noexcept { return q_; }
 
   // ---- setup ---------------------------------------------------------------
+
+  // Copies and factorises H, copies A, invalidates the normals' caches.
+  QpStatus load_matrices(const Eigen::Ref<const Eigen::MatrixXd>& H, const Eigen::Ref<const Eigen::MatrixXd>& A) noexcept {
+    matrices_valid_ = false;
+    if (H.rows() != n_ || H.cols() != n_ || A.rows() != m_ || (m_ > 0 && A.cols() != n_))
+      return QpStatus::InvalidInput;
+    h_ = H;
+    a_ = A;
+    // NaN or inf in H stops the factorisation; only then is H scanned for them
+    if (!factorize()) return h_.allFinite() ? QpStatus::NumericalFailure : QpStatus::InvalidInput;
+    scan_rows();
+    cached_.setZero();
+    ycached_.setZero();
+    matrices_valid_ = true;
+    return QpStatus::Solved;
+  }
 
   // L Lᵀ = H (or H + εI); false if that fails too.
   bool factorize() noexcept {
