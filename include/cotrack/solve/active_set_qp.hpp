@@ -159,7 +159,8 @@ struct QpInfo {
 /// Dense dual active-set QP solver (see the file comment for the method).
 /// NV, NC: compile-time numbers of variables and general rows, or Eigen::Dynamic;
 /// matrices too large for the stack are heap-allocated once, in the constructor.
-/// solve() and resolve_same_matrices() never allocate and never throw.
+/// solve(), set_matrices() and resolve_same_matrices() never allocate and never
+/// throw; the object is not thread-safe (one solver per thread).
 template <int NV = Eigen::Dynamic, int NC = Eigen::Dynamic>
 class ActiveSetQp {
   static constexpr int NT = detail::qp_size_sum(NV, NC);
@@ -336,8 +337,11 @@ class ActiveSetQp {
     return true;
   }
 
+  /// n, the number of variables (and of simple bounds).
   int num_variables() const noexcept { return n_; }
+  /// m, the number of general rows.
   int num_constraints() const noexcept { return m_; }
+  /// The settings validated at construction.
   const QpSettings& settings() const noexcept { return settings_; }
   /// True if the last factorisation had to regularise H.
   bool hessian_was_regularized() const noexcept { return regularized_; }
