@@ -92,7 +92,13 @@ struct NmpcSettings {
   int max_obstacles = 0;           ///< capacity for set_obstacles (fixed at construction)
   /// A measured quaternion with |‖q‖ - 1| above this is rejected; below it is normalised.
   double quaternion_tolerance = 1e-3;
-  QpSettings qp{};
+  /// QP settings; the iteration cap bounds the worst-case step time (a capped QP
+  /// returns its best iterate, clipped to the bounds, flagged QpIterationLimit).
+  QpSettings qp = [] {
+    QpSettings s;
+    s.max_iterations = 200;
+    return s;
+  }();
 
   /// nullptr when valid, else what is wrong.
   const char* validate() const {
@@ -132,7 +138,7 @@ struct NmpcResult {
   double prepare_us = 0;           ///< time in preparation (shift, linearise, condense) [µs]
   double feedback_us = 0;          ///< time in feedback (QP and step) [µs]
   double linearize_us = 0;         ///< part of prepare_us: integration, sensitivities, costs
-  double condense_us = 0;          ///< part of prepare_us: condensing
+  double condense_us = 0;          ///< part of prepare_us: condensing and the QP factorisation
   double qp_us = 0;                ///< part of feedback_us: the QP solve
 };
 
@@ -263,6 +269,7 @@ class TrackingNmpc {
   void reset() noexcept {
     initialized_ = false;
     prepared_ = false;
+    matrices_loaded_ = false;
     qp_.reset();
   }
 
@@ -323,7 +330,8 @@ class TrackingNmpc {
       }
       const auto tq = Clock::now();
       result.bounds_relaxed = build_gradient_and_bounds(x0, p0) || result.bounds_relaxed;
-      const QpInfo info = qp_.solve(H_, g_, A_, lb_, ub_, lbA_, ubA_);
+      const QpInfo info = matrices_loaded_ ? qp_.resolve_same_matrices(g_, lb_, ub_, lbA_, ubA_)
+                                           : qp_.solve(H_, g_, A_, lb_, ub_, lbA_, ubA_);
       result.qp_us += micros(tq);
       result.qp_iterations += info.iterations;
       result.qp_status = info.status;
@@ -332,6 +340,7 @@ class TrackingNmpc {
                           qp_.solution().allFinite();
       if (!usable) {
         qp_.reset();
+        matrices_loaded_ = false;
         return fallback(x0_in, NmpcStatus::QpFailed, result, t0);
       }
       du_ = qp_.solution().cwiseMax(lb_).cwiseMin(ub_);
@@ -339,6 +348,7 @@ class TrackingNmpc {
       if (!apply_step(x0, p0)) {
         initialized_ = false;
         qp_.reset();
+        matrices_loaded_ = false;
         return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
       }
       result.cost = cost_;
@@ -643,6 +653,8 @@ class TrackingNmpc {
 
     const auto t1 = Clock::now();
     condense();
+    // Factor the new Hessian now, in the preparation phase; feedback only re-solves.
+    matrices_loaded_ = qp_.set_matrices(H_, A_) == QpStatus::Solved;
     last_condense_us_ = micros(t1);
     if (!H_.allFinite() || !coupling_rows_.allFinite() || !g_finite_inputs()) return NmpcStatus::NumericalFailure;
     prepared_ = true;
@@ -1117,6 +1129,7 @@ class TrackingNmpc {
   double last_prepare_us_ = 0, last_linearize_us_ = 0, last_condense_us_ = 0;
   bool initialized_ = false;
   bool force_rows_built_ = false;
+  bool matrices_loaded_ = false;
   bool prepared_ = false;
   bool pending_shift_ = false;
 };
