@@ -10,6 +10,12 @@
 #include <cstdlib>
 #include <new>
 
+// These replacements pair malloc with free by design; with sanitizers GCC inlines
+// them and would flag the (correct) pairing as mismatched.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
 namespace cotrack_test {
 inline long g_allocations = 0;
 
