@@ -1,8 +1,13 @@
 #!/usr/bin/env bash
-# Installs dependencies, builds the examples and runs the main demo.
+# Installs dependencies, builds the main example and runs it: two quadrotors
+# tracking a moving target (thesis section 6.4.2), then turns its CSV into PNG
+# figures. Everything lands in out/. Extra arguments go to track_moving
+# (e.g. --agents 1, --seed 3, --plant rk4).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 cmake --preset default -DCOTRACK_BUILD_TESTS=OFF -DCOTRACK_BUILD_BENCHMARKS=OFF
-cmake --build --preset default --target demo
-./build/default/examples/demo "$@"
+cmake --build --preset default --target track_moving
+./build/default/examples/track_moving --agents 2 --out out "$@"
+/usr/bin/python3 examples/plot.py out
+echo "demo: CSV and PNG files are in $(pwd)/out/ (start with out/track_moving_2.png)"

@@ -1,0 +1,61 @@
+#pragma once
+// The examples' one entry point into the closed loop: a plain description of an
+// experiment (which team, cameras, scenario, NMPC settings, filter and plant)
+// and run(), which simulates it and calls an observer every control period.
+//
+// Why a facade: each TrackingNmpc<Team, Target, N> instantiation costs one to
+// two minutes of compilation. The four teams the examples use are instantiated
+// once each, in experiment_<team>.cpp of the cotrack_examples_common library,
+// instead of once per example program.
+
+#include <functional>
+#include <vector>
+
+#include <cotrack/model/camera.hpp>
+#include <cotrack/sim/scenario.hpp>
+#include <cotrack/sim/step_record.hpp>
+#include <cotrack/solve/sqp_rti.hpp>
+
+namespace cotrack_examples {
+
+/// The teams the examples fly (presets from model/presets.hpp).
+enum class TeamKind {
+  Quadrotor,       ///< one thesis quadrotor (table 5.2)
+  TwoQuadrotors,   ///< two identical thesis quadrotors
+  QuadHex,         ///< a thesis quadrotor (agent 0) and a tilted hexarotor (agent 1)
+  Hexarotor        ///< one tilted hexarotor
+};
+
+/// Number of agents of a team kind.
+int team_size(TeamKind kind);
+
+/// The intermittent Kalman filter's target model.
+enum class FilterModel { ConstantPosition, ConstantVelocity };
+
+/// The plant integrator (CVODE needs SUNDIALS; without it Rk4 is used and run() says so).
+enum class PlantKind { Cvode, Rk4 };
+
+/// Everything that defines one closed-loop run.
+struct Experiment {
+  TeamKind team = TeamKind::Quadrotor;
+  /// One camera per agent (the real cameras; the NMPC gets rate-matched copies,
+  /// see Scenario::match_information_rate). Empty: default cameras.
+  std::vector<cotrack::Camera> cameras;
+  cotrack::sim::Scenario scenario;
+  cotrack::NmpcSettings nmpc;
+  /// noise_scale q of the NMPC's embedded constant-position model (Q_c = q I [m²/s]).
+  double nmpc_target_noise = 1e-3;
+  FilterModel filter = FilterModel::ConstantPosition;
+  /// noise_scale of the filter's model (Q_c = q blockdiag(I, 10 I, ...)).
+  double filter_noise = 1e-3;
+  PlantKind plant = PlantKind::Cvode;
+};
+
+/// Called after every control period.
+using Observer = std::function<void(const cotrack::sim::StepRecord&)>;
+
+/// Simulates `e` to the end of its scenario. Returns the plant integrator's
+/// name ("cvode" or "rk4"). Throws std::invalid_argument for an invalid set-up.
+const char* run(const Experiment& e, const Observer& observer);
+
+}  // namespace cotrack_examples

@@ -1,0 +1,141 @@
+// Thesis section 6.4, figures 6.11-6.14: tracking a target that moves at
+// constant velocity with sudden changes of velocity (the thesis's joystick-
+// driven tag), with one (--agents 1) or two (--agents 2) quadrotors. As in the
+// thesis the agents hover first, then perception is enabled with the horizontal
+// references freed (reset to the current position every step), and the target
+// starts moving.
+//
+// Filter: the IKF assumes constant velocity (Q_c = q blockdiag(I, 10 I), q =
+// 0.05: velocity changes of 0.3 m/s are followed within about a second), and
+// its extrapolation over the horizon is the NMPC's target prediction, so the
+// agents anticipate where the target will be. The NMPC's embedded covariance
+// keeps the constant-position model of the other examples (the thesis's
+// combination: a richer IKF, a constant-position embedded filter).
+//
+// Camera and tuning: common/tuning.hpp (pinhole variances, 60° half angle). The
+// thesis's claims checked: the target stays in view (visible_fraction > 0.9,
+// the share of control periods in which at least one agent sees it) and the
+// rotor forces and rates never leave their bounds (max_force_violation_N and
+// max_rate_violation zero, to 1e-9). lost_events counts every time an agent
+// loses sight of the target (in view → out of view), summed over agents.
+//
+// Output: track_moving_<agents>.csv (truth, estimate, per-agent positions,
+// measurements, rotor forces and rates with bounds) and the summary
+// rms_estimate_error_m, visible_fraction, max_force_violation_N,
+// max_rate_violation, lost_events.
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include <cotrack/sim/csv_writer.hpp>
+
+#include "common/cli.hpp"
+#include "common/experiment.hpp"
+#include "common/tuning.hpp"
+
+using namespace cotrack;
+using namespace cotrack_examples;
+
+int main(int argc, char** argv) {
+  const Options opt = parse_options(argc, argv, "Tracking a moving target with 1 or 2 quadrotors (thesis 6.4)",
+                                    {{"agents", "1 or 2 quadrotors (default 2)"},
+                                     {"duration", "simulated seconds (default 60, --short 14)"},
+                                     {"speed", "target speed [m/s] (default 0.3)"},
+                                     {"burst", "speed of the 2 s dash at 49 s [m/s] (default 1.4)"},
+                                     {"filter_noise", "noise_scale of the constant-velocity IKF (default 0.002)"},
+                                     {"weight", "perception weight (default 5e3 for 1 agent, 5e4 for 2)"}});
+  const int agents = static_cast<int>(opt.number("agents", 2));
+  if (agents != 1 && agents != 2) {
+    std::fprintf(stderr, "--agents must be 1 or 2\n");
+    return 2;
+  }
+  const double duration = opt.number("duration", opt.short_run ? 14.0 : 60.0);
+  const double v = opt.number("speed", 0.3);
+  const double burst = opt.number("burst", 1.4);
+  const double perception_start = 2.0, move_start = 5.0;
+
+  Experiment e = base_experiment(agents == 1 ? TeamKind::Quadrotor : TeamKind::TwoQuadrotors, opt);
+  e.filter = FilterModel::ConstantVelocity;
+  e.filter_noise = opt.number("filter_noise", 0.002);
+  e.nmpc.perception_weight = opt.number("weight", e.nmpc.perception_weight);
+  e.scenario.duration = duration;
+  e.scenario.perception_start = perception_start;
+  // A walk with a change of velocity every 8 s and a 2 s dash at 49 s (the
+  // short run: the first two legs).
+  e.scenario.target = sim::TargetTrajectory::piecewise_velocity(
+      Vec3<double>::Zero(), {{move_start, Vec3<double>(v, 0, 0)},
+                             {move_start + 8, Vec3<double>(0, v, 0)},
+                             {move_start + 16, Vec3<double>(-v, -0.5 * v, 0)},
+                             {move_start + 24, Vec3<double>(-0.5 * v, v, 0)},
+                             {move_start + 32, Vec3<double>(v, 0.3 * v, 0)},
+                             {move_start + 40, Vec3<double>(0, -v, 0)},
+                             {move_start + 44, Vec3<double>(burst, 0, 0)},  // the thesis's rapid acceleration
+                             {move_start + 46, Vec3<double>(0, -v, 0)},
+                             {move_start + 50, Vec3<double>::Zero()}});
+  const std::vector<Vec3<double>> starts = {{0.8, 0.3, kHeight}, {-0.5, -0.9, kHeight}};
+  for (int i = 0; i < agents; ++i) {
+    e.scenario.agents.push_back(free_agent(starts[static_cast<std::size_t>(i)]));
+    e.cameras.push_back(pinhole_camera());
+  }
+
+  const std::string file = "track_moving_" + std::to_string(agents) + ".csv";
+  std::vector<std::string> cols = {"t", "target_x", "target_y", "target_z", "est_x", "est_y", "est_z",
+                                   "trP", "nmpc_trP", "cost_total", "cost_perception", "status", "step_us"};
+  for (int i = 0; i < agents; ++i) {
+    const std::string a = "a" + std::to_string(i);
+    for (const char* c : {"_x", "_y", "_z", "_in_view", "_measured", "_meas_x", "_meas_y", "_meas_z", "_trR"})
+      cols.push_back(a + c);
+    for (const std::string& c : sim::vector_columns(a + "_gamma", 4, "0123")) cols.push_back(c);
+    for (const std::string& c : sim::vector_columns(a + "_rate", 4, "0123")) cols.push_back(c);
+    for (const char* c : {"_gamma_min", "_gamma_max", "_rate_min", "_rate_max"}) cols.push_back(a + c);
+  }
+  sim::CsvWriter csv;
+  if (!csv.open(opt.path(file), cols)) {
+    std::fprintf(stderr, "cannot write to %s\n", opt.out.c_str());
+    return 2;
+  }
+
+  double err2 = 0, max_force = 0, max_rate = 0;
+  int samples = 0, visible = 0, lost = 0, steps = 0;
+  std::vector<bool> was_in_view(static_cast<std::size_t>(agents), true);
+  const char* plant = run(e, [&](const sim::StepRecord& r) {
+    csv.add(r.time).add(r.target_position).add(r.estimate_position).add(r.trace_P).add(r.planned_trace_P);
+    csv.add(r.nmpc.cost.total()).add(r.nmpc.cost.perception).add(double(static_cast<int>(r.nmpc.status)));
+    csv.add(r.step_us());
+    for (int i = 0; i < agents; ++i) {
+      const sim::AgentRecord& a = r.agent[static_cast<std::size_t>(i)];
+      csv.add(a.position).add(a.in_view ? 1.0 : 0.0).add(a.measurements > 0 ? 1.0 : 0.0).add(a.measurement);
+      csv.add(a.trace_R).add(a.forces).add(a.rates);
+      csv.add(a.force_min(0)).add(a.force_max(0)).add(a.rate_min(0)).add(a.rate_max(0));
+      max_force = std::max(max_force, a.force_violation);
+      max_rate = std::max(max_rate, a.rate_violation);
+      if (r.time >= perception_start) {
+        if (was_in_view[static_cast<std::size_t>(i)] && !a.in_view) ++lost;
+        was_in_view[static_cast<std::size_t>(i)] = a.in_view;
+      }
+    }
+    csv.end_row();
+    if (r.time >= perception_start) {
+      err2 += (r.estimate_position - r.target_position).squaredNorm();
+      ++samples;
+      visible += r.agents_in_view() > 0 ? 1 : 0;
+    }
+    ++steps;
+  });
+  csv.close();
+  const double rms = std::sqrt(err2 / std::max(samples, 1));
+  const double visible_fraction = double(visible) / std::max(samples, 1);
+  std::printf("%d agent(s), %d control periods, plant %s: wrote %s\n", agents, steps, plant, opt.path(file).c_str());
+
+  Summary s;
+  s.add("rms_estimate_error_m", rms);
+  s.add("visible_fraction", visible_fraction);
+  s.add("max_force_violation_N", max_force);
+  s.add("max_rate_violation", max_rate);
+  s.add("lost_events", lost);
+  s.expect(visible_fraction > 0.9, "at least one agent sees the target more than 90 % of the time");
+  s.expect(max_force <= 1e-9, "rotor forces stay within their bounds");
+  s.expect(max_rate <= 1e-9, "rotor force rates stay within their bounds");
+  return s.finish(opt);
+}
