@@ -4,7 +4,9 @@
 //
 //   quadrotor (agent 0): a precise camera (half the default variances) with a
 //     narrow field of view (30° half angle), horizontal references freed as in
-//     the thesis, height 2 m: it settles straight above the target;
+//     the thesis, height 2 m: alone it settles straight above the target; in
+//     the team it moves ~0.5 m to the side away from the hexarotor, which
+//     widens the angle between the two rays;
 //   hexarotor (agent 1): a noisy camera (4× the default variances) with a wide
 //     field of view (60°), held at a fixed position 3.8 m to the side of the
 //     target at 2 m height (strong position weights), where the target is 62°

@@ -13,8 +13,11 @@
 // 2√f_xy + √f_z, dominated by depth; the best pair removes the depth term but
 // sits farther away (d² grows the variances), so the steady-state ratio is
 // ≈ 3.6 here (4.4 with constant variances), printed as expected_ratio by the
-// one-dimensional search of common/optimal_geometry.hpp. An order of magnitude
-// would need f_z/f_xy ≳ 1000. The check asserts ratio_1_over_2 > 3.
+// one-dimensional search of common/optimal_geometry.hpp; an order of magnitude
+// would need f_z/f_xy ≈ 1000 (ratio 10 by the same search). The IKF's ratio
+// comes out higher (≈ 4.5): with two agents every axis is precise and the
+// 20 Hz discrete filter beats its continuous model by ~20 % (the embedded
+// filter's ratio stays at ≈ 3.7). The check asserts ratio_1_over_2 > 3.
 //
 // Part 2 (figure 6.10, table 6.2 "static test"): agents held still 1 m above
 // ground, the IKF alone over 60 s: (a) one level quadrotor over the target,

@@ -12,7 +12,8 @@
 // covariance (2.81e-3 vs 5.36e-3 m² here, 2.80e-3 vs 5.62e-3 in the thesis).
 // Then tr P ∝ d and the best point at height 2 m is straight above the target.
 //
-// Tuning and camera: common/tuning.hpp (perception weight 5e4, z weight 30, and why).
+// Tuning and camera: common/tuning.hpp (perception weight 5e3 for one agent, z
+// weight 30, input weight 1e-3, 60° half angle, and why).
 //
 // Output: optimal_config_single.csv (run, t, x, y, z, trP, ...) and the summary
 // max_final_xy_offset_m, final_trP, converged.

@@ -1,38 +1,45 @@
 #pragma once
-// The examples' shared NMPC tuning, target noise and camera, with the reasons.
+// The examples' shared NMPC tuning, target noise and camera, with the reasons
+// (every number below was measured with these examples).
 //
 // Scales. The IKF fuses one image per control period (20 Hz) and the NMPC gets
 // rate-matched cameras (Scenario::match_information_rate), so its embedded
-// Kalman-Bucy filter predicts what the IKF reaches. That holds when the
-// process noise per image is below the lateral measurement variance
-// (q·dt ≲ f_xy), otherwise the discrete filter does better than the
-// continuous one: with the target model's Q_c = q I, q = 1e-4 m²/s
-// (kTargetNoise, a target that is nearly still), IKF and embedded tr P agree to
-// ~10 %; with q = 1e-3 the two-agent covariances differed by 75 %. One
-// quadrotor 2 m above the target then has tr P ≈ 2.4e-4 m², two ≈ 2.5e-5 m².
+// Kalman-Bucy filter predicts what the IKF reaches. Target models Q_c = q I
+// with q = 1e-3 m²/s (kTargetNoise, a nearly still target): one quadrotor 2 m
+// above the target reaches tr P ≈ 7.8e-4 m², IKF and embedded filter agree to
+// 3 %; two reach ≈ 5.6e-5 (dual example) to 1.7e-4 m² (pinhole camera), the
+// embedded filter ~20 % above the IKF (q dt is then not small against the
+// lateral variance, where a discrete filter beats its continuous model). With
+// q = 1e-4 they agreed better, but the single quadrotor then circled the target
+// at ~1 m instead of settling above it: a moving camera triangulates, and with
+// a long filter memory that beats the closer static view.
 //
-// Perception weight 5e4 (kPerceptionWeight): w tr P is then 1-10 per node,
-// above what an agent pays in reference terms for moving a metre over the
-// horizon, so perception decides where the agents go. In
-// optimal_config_dual, 1.6e4 left the pair short of orthogonal after 15 s
-// (ray dot 0.2-0.3); 1e5 and more made the pair slide to the edge of the
-// field of view and lose the target (see the camera below).
+// Perception weight (perception_weight): 5e3 for one agent, 5e4 for two, i.e.
+// scaled with the covariance the team reaches so that w tr P is about 4 per
+// node either way. One quadrotor: 1.6e4 still settled above a static target
+// but lost the moving one of track_moving (rates at 14 N/s std), 3e4 did not
+// settle above the static target (0.47 m off after 30 s). Two quadrotors: 1.6e4
+// recovered from the disturbances but slowly (ray dot 0.12-0.15 after 15 s),
+// 5e4 (and 1e5) return to the model optimum (0.107) within ~5 s.
 //
 // z position weight 30 (table 6.1: 0.1). With variances that grow with
-// distance, "closer is better" pulls the agents down: the balance is
-// z ≈ z_ref - w ∂trP/∂z / (2 w_z); 30 holds them within ~0.1 m of 2 m. x, y
+// distance "closer is better" pulls the agents down (the balance is
+// z ≈ z_ref - w ∂trP/∂z / (2 w_z)); 30 holds one quadrotor at 1.97 m. x, y
 // weights stay at table 6.1's 0.01: with the references reset to the current
-// position every step they act as damping only. Attitude weights stay at 0.75:
-// raising them to 10-50 changed nothing measurable.
+// position every step they act as damping only.
+//
+// Input weight 1e-3 s²/N² (cotrack's default 1e-6, not in table 6.1): without
+// it the single quadrotor's rotor-force rates followed the estimate's noise
+// (10 N/s std while hovering over a static target); with it 1.2 N/s.
 //
 // Camera. The default camera (f_xy 2.75e-5 m², f_z 2.75e-3 m² at 1 m) with a
-// 60° half angle instead of 50°: a quadrotor's camera is body-fixed, and to
-// move towards the target it must tilt the camera away from it. Near the edge
-// of the field of view, where the smooth visibility is steep, the NMPC then
-// prefers to tilt the camera towards the target, which accelerates the agent
-// away from it: with 50°, two agents at their optimum (41° off axis) drifted
-// outwards and lost the target after a disturbance. With 60° the optimum lies
-// 15-30° inside the cone.
+// 60° half angle instead of 50°. A quadrotor's camera is body-fixed: to move
+// towards the target it must tilt the camera away from it. Near the edge of
+// the field of view, where the smooth visibility is steep, the NMPC then
+// prefers tilting the camera towards the target, which accelerates the agent
+// away from it. With 50° the pair's optimum lies 40° off axis, and after the
+// disturbances of optimal_config_dual one agent lost the target (tr P back at
+// the one-agent level); with 60° the optimum lies ~18° inside the cone.
 
 #include <cotrack/model/camera.hpp>
 #include <cotrack/ocp/costs.hpp>
