@@ -128,6 +128,11 @@ void random_states_never_leave_the_bounds() {
     if (trial % 2 == 0) nmpc.reset();  // half cold, half warm from an unrelated plan
     const NmpcResult res = nmpc.step(x, Mat3<double>::Identity() * (1e-3 + 1e-2 * (1 + unit(rng))));
     if (!commands_within_bounds(nmpc)) ++violations;
+    // Rate and force command agree whenever the measured forces are within bounds.
+    const Vec<double, 4> gamma0 = x.segment<4>(13);
+    if ((gamma0.array() >= quad.params.gamma_min.array()).all() &&
+        (gamma0.array() <= quad.params.gamma_max.array()).all())
+      CHECK_MATRIX_NEAR(nmpc.force_command(), (gamma0 + nmpc.interval() * nmpc.rate_command()).eval(), 1e-9);
     relaxed += res.bounds_relaxed;
     fallbacks += res.source != InputSource::Plan;
     if (res.source != InputSource::Plan && fallbacks < 6)

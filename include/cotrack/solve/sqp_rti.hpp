@@ -1078,11 +1078,15 @@ class TrackingNmpc {
       constexpr int au = A::nu;
       constexpr int off = TeamT::template u_offset<I>;
       const auto& a = std::get<I>(ws_->agents);
-      const Vec<double, au> rate = u0.template segment<au>(off).cwiseMax(a.rate_min).cwiseMin(a.rate_max);
       Vec<double, au> gamma = x0.template segment<au>(TeamT::template x_offset<I> + A::ig);
       if (!gamma.allFinite()) gamma = a.hover;
-      rate_command_.template segment<au>(off) = rate;
-      force_command_.template segment<au>(off) = (gamma + tau_ * rate).cwiseMax(a.gamma_min).cwiseMin(a.gamma_max);
+      // Clip the force first, then take the rate that reaches it, so that
+      // force = γ0 + τ·rate whenever γ0 is within its bounds; only a γ0 outside
+      // them by more than τ·rate_max leaves the (bounded) force unreachable.
+      const Vec<double, au> rate = u0.template segment<au>(off).cwiseMax(a.rate_min).cwiseMin(a.rate_max);
+      const Vec<double, au> force = (gamma + tau_ * rate).cwiseMax(a.gamma_min).cwiseMin(a.gamma_max);
+      rate_command_.template segment<au>(off) = ((force - gamma) / tau_).cwiseMax(a.rate_min).cwiseMin(a.rate_max);
+      force_command_.template segment<au>(off) = force;
     });
   }
 
