@@ -22,7 +22,7 @@ TeamT thesis_quadrotors(std::index_sequence<I...>) {
   return TeamT(((void)I, presets::thesis_quadrotor())...);
 }
 
-template <class TeamT, class Target, int N>
+template <class TeamT, class Target, int N, bool HardDistances = false>
 void BM_RtiStep(benchmark::State& state) {
   TeamT team = thesis_quadrotors<TeamT>(std::make_index_sequence<TeamT::size>{});
   std::array<Vec3<double>, TeamT::size> positions;
@@ -33,6 +33,7 @@ void BM_RtiStep(benchmark::State& state) {
   NmpcSettings settings;
   settings.perception_weight = 10;
   settings.avoidance.weight = TeamT::size > 1 ? 1.0 : 0.0;
+  settings.distance_constraints.enabled = HardDistances;  // agents start 2.4 m apart, d_min 0.8 m
   TrackingNmpc<TeamT, Target, N> nmpc(team, Target{}, settings);
   ReferenceWeights weights;
   weights.position = Vec3<double>(0, 0, 1);
@@ -87,6 +88,9 @@ BENCHMARK_TEMPLATE(BM_RtiStep, Quads<4>, ConstantPosition, 20)->Name("rti/quads:
 BENCHMARK_TEMPLATE(BM_RtiStep, Quads<8>, ConstantPosition, 20)->Name("rti/quads:8/cp/N:20")->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_RtiStep, Quads<1>, ConstantVelocity, 20)->Name("rti/quads:1/cv/N:20")->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_RtiStep, Quads<2>, ConstantVelocity, 20)->Name("rti/quads:2/cv/N:20")->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_RtiStep, Quads<2>, ConstantPosition, 20, true)
+    ->Name("rti/quads:2/cp/N:20/distance_constraints")
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_RtiStep, Quads<2>, ConstantPosition, 10)->Name("rti/quads:2/cp/N:10")->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_RtiStep, Quads<2>, ConstantPosition, 40)->Name("rti/quads:2/cp/N:40")->Unit(benchmark::kMicrosecond);
 }  // namespace

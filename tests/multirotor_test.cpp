@@ -34,6 +34,7 @@ template cotrack::Vec<D21, 6> cotrack::Multirotor<4>::accelerations<D21>(const V
 
 static_assert(DynamicModel<Multirotor<4>> && AnalyticallyLinearizable<Multirotor<4>>);
 static_assert(DynamicModel<Multirotor<6>> && AnalyticallyLinearizable<Multirotor<6>>);
+static_assert(StructuredJacobian<Multirotor<4>> && StructuredJacobian<Multirotor<6>>);
 static_assert(Multirotor<4>::nx == 17 && Multirotor<4>::nu == 4 && Multirotor<6>::nx == 19);
 
 namespace {
@@ -97,6 +98,13 @@ void check_jacobians(const Multirotor<NR>& model, unsigned seed) {
     CHECK_MATRIX_NEAR(f_ad, f, 1e-13);
     CHECK_MATRIX_NEAR(lin.A, A_ad, 1e-12);
     CHECK_MATRIX_NEAR(lin.B, B_ad, 0.0);
+
+    // The structured product c·A·D (StructuredJacobian) equals the dense one.
+    Mat<double, nx, nx + nu> D = Mat<double, nx, nx + nu>::NullaryExpr([&](Eigen::Index, Eigen::Index) { return uu(rng); });
+    Mat<double, nx, nx + nu> out = Mat<double, nx, nx + nu>::Ones();
+    model.add_jacobian_product(lin.A, 0.3, D, out);
+    const Mat<double, nx, nx + nu> dense = Mat<double, nx, nx + nu>::Ones() + 0.3 * lin.A * D;
+    CHECK_MATRIX_NEAR(out, dense, 1e-12 * dense.cwiseAbs().maxCoeff());
   }
 }
 

@@ -12,7 +12,8 @@
 //   D1 = [A1 B1],  D_i = [A_i B_i] + c_i h A_i D_{i-1}  (c = ½, ½, 1),
 //   ∂x⁺/∂(x, u) = [I 0] + h/6 (D1 + 2 D2 + 2 D3 + D4).
 // An NMPC built on them sees the gradient of exactly the prediction it uses.
-// Substeps chain by the product rule.
+// Substeps chain by the product rule. Models that are StructuredJacobian
+// multiply by their sparse A themselves (a quarter of the work for a multirotor).
 //
 // Quaternions (a decision): RK4 is generic and does not renormalise, so the
 // map stays smooth and its sensitivities exact. For q̇ = ½ q ⊗ [0; ω] with ω
@@ -145,7 +146,10 @@ class Rk4 {
       const Linearization<nx, nu> lin = linearize(xs, u);
       D.template leftCols<nx>() = lin.A;
       D.template rightCols<nu>() = lin.B;
-      if (!first) D.noalias() += (ch * lin.A) * D_prev;
+      if (!first) {
+        if constexpr (StructuredJacobian<M>) model.add_jacobian_product(lin.A, ch, D_prev, D);
+        else D.noalias() += (ch * lin.A) * D_prev;
+      }
       if (first) {
         sum = D;
         k_sum = lin.f;

@@ -42,6 +42,16 @@ concept AnalyticallyLinearizable = DynamicModel<M> &&
   { m.linearize(x, u) } -> std::convertible_to<Linearization<M::nx, M::nu>>;
 };
 
+/// An AnalyticallyLinearizable model that also knows where its A = ∂f/∂x is zero
+/// and multiplies by it accordingly: m.add_jacobian_product(A, c, D, out) must do
+/// out += c·A·D for the A its linearize() returned and any D with nx rows (nx + nu
+/// columns; the RK4 sensitivity recursion). Optional: integrators use a dense
+/// product otherwise.
+template <class M>
+concept StructuredJacobian = AnalyticallyLinearizable<M> &&
+    requires(const M& m, const Mat<double, M::nx, M::nx>& A, double c, const Mat<double, M::nx, M::nx + M::nu>& D,
+             Mat<double, M::nx, M::nx + M::nu>& out) { m.add_jacobian_product(A, c, D, out); };
+
 /// A linear target motion model x_{k+1} = A(dt) x_k + w, w ~ N(0, Q(dt)), whose
 /// position is observed, z = H x + v; with the continuous-time pair (A_c, Q_c)
 /// that the embedded Kalman-Bucy filter integrates.

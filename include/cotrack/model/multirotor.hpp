@@ -201,6 +201,25 @@ class Multirotor {
     return lin;
   }
 
+  /// out += c·A·D for the A of linearize(): A is zero outside the blocks
+  /// (p,v) = I, (q,q), (q,ω), (v,q), (v,γ), (ω,ω), (ω,γ), so the product costs
+  /// about a quarter of a dense one (StructuredJacobian; checked against the dense
+  /// product in tests/multirotor_test.cpp).
+  template <int C>
+  void add_jacobian_product(const Mat<double, nx, nx>& A, double c, const Mat<double, nx, C>& D,
+                            Mat<double, nx, C>& out) const {
+    out.template middleRows<3>(ip) += c * D.template middleRows<3>(iv);
+    out.template middleRows<4>(iq).noalias() +=
+        c * (A.template block<4, 4>(iq, iq).lazyProduct(D.template middleRows<4>(iq)) +
+             A.template block<4, 3>(iq, iw).lazyProduct(D.template middleRows<3>(iw)));
+    out.template middleRows<3>(iv).noalias() +=
+        c * (A.template block<3, 4>(iv, iq).lazyProduct(D.template middleRows<4>(iq)) +
+             A.template block<3, NR>(iv, ig).lazyProduct(D.template middleRows<NR>(ig)));
+    out.template middleRows<3>(iw).noalias() +=
+        c * (A.template block<3, 3>(iw, iw).lazyProduct(D.template middleRows<3>(iw)) +
+             A.template block<3, NR>(iw, ig).lazyProduct(D.template middleRows<NR>(ig)));
+  }
+
   /// Least-norm rotor forces for a level hover at rest (G_f γ = m g e_z, G_t γ = 0),
   /// with its residual and whether it respects [γ_min, γ_max]. Setup-time (SVD).
   HoverSolution<NR> hover_solution() const {

@@ -21,6 +21,8 @@
 // order in h during slow transients; the agents keep fourth-order RK4.
 
 #include <array>
+#include <cmath>
+#include <limits>
 
 #include <Eigen/LU>
 
@@ -64,8 +66,39 @@ struct CovarianceRate {
   Mat<double, np, 6> dW;
 };
 
-/// Evaluates f_P(P, W) = A_c P + P A_cᵀ + Q_c - P Λ P, Λ = Hᵀ W H, and its
-/// Jacobians in closed form, column by column of the packed basis:
+/// f_P(P, W) = A_c P + P A_cᵀ + Q_c - P Λ P with Λ = Hᵀ W H, as a full matrix.
+template <TargetMotionModel Target>
+Mat<double, Target::dim, Target::dim> covariance_rate_matrix(const KalmanBucy<Target>& kb,
+                                                             const Mat<double, Target::dim, Target::dim>& P,
+                                                             const Mat<double, Target::dim, Target::dim>& LP) {
+  using MatD = Mat<double, Target::dim, Target::dim>;
+  MatD AP;
+  AP.noalias() = kb.target.A_c() * P;
+  MatD f = AP + AP.transpose() + kb.target.Q_c();
+  f.noalias() -= P * LP;
+  return f;
+}
+
+/// ΛP = Hᵀ W H P: only the position rows are non-zero (H = [I 0 ...]).
+template <int D>
+Mat<double, D, D> information_times(const Mat3<double>& W, const Mat<double, D, D>& P) {
+  Mat<double, D, D> LP = Mat<double, D, D>::Zero();
+  LP.template topRows<3>().noalias() = W * P.template topRows<3>();
+  return LP;
+}
+
+/// The packed value of f_P(p, W) alone (no Jacobians): what a chord iteration needs.
+template <TargetMotionModel Target>
+Vec<double, KalmanBucy<Target>::n> covariance_rate_value(const KalmanBucy<Target>& kb,
+                                                         const Vec<double, KalmanBucy<Target>::n>& p,
+                                                         const Mat3<double>& W) {
+  using KB = KalmanBucy<Target>;
+  const auto P = KB::template unpack<double>(p);
+  return KB::template pack<double>(covariance_rate_matrix(kb, P, information_times(W, P)));
+}
+
+/// Evaluates f_P(P, W) and its Jacobians in closed form, column by column of the
+/// packed basis:
 ///   ∂f/∂P [E] = S + Sᵀ with S = A_c E - E Λ P  (E symmetric),
 ///   ∂f/∂W [F] = -P Hᵀ F H P.
 /// Cost O(n d²); forward AD of the same map costs about 20x more.
@@ -77,15 +110,9 @@ CovarianceRate<Target> covariance_rate(const KalmanBucy<Target>& kb, const Vec<d
   using MatD = Mat<double, d, d>;
   const MatD P = KB::template unpack<double>(p);
   const MatD A = kb.target.A_c();
-  // ΛP = Hᵀ W H P: only the position rows are non-zero (H = [I 0 ...]).
-  MatD LP = MatD::Zero();
-  LP.template topRows<3>().noalias() = W * P.template topRows<3>();
-  MatD AP;
-  AP.noalias() = A * P;
-  MatD f = AP + AP.transpose() + kb.target.Q_c();
-  f.noalias() -= P * LP;
+  const MatD LP = information_times(W, P);
   CovarianceRate<Target> out;
-  out.f = KB::template pack<double>(f);
+  out.f = KB::template pack<double>(covariance_rate_matrix(kb, P, LP));
   for (int i = 0; i < d; ++i) {
     for (int j = i; j < d; ++j) {
       MatD S = MatD::Zero();
@@ -113,32 +140,56 @@ CovarianceRate<Target> covariance_rate(const KalmanBucy<Target>& kb, const Vec<d
 /// this Riccati equation is the Newton-Kleinman iteration: from any symmetric
 /// positive definite guess the iterates stay positive definite and converge
 /// (monotonically after the first) when p is positive definite and W ⪰ 0.
+/// Once a step is below 1e-3 of ‖X‖ the iteration keeps its Jacobian (a chord
+/// iteration, each step gaining about three digits for the price of f_P alone)
+/// and refreshes it only if the steps stop shrinking fast; in the NMPC the
+/// previous plan's p is the guess, so most solves need one full Newton step.
 template <TargetMotionModel Target>
 struct CovarianceStep {
   static constexpr int np = KalmanBucy<Target>::n;
+  using Jacobian = Mat<double, np, np>;
   Vec<double, np> p_next;
-  CovarianceRate<Target> rate;   ///< f_P and its Jacobians at p_next
+  CovarianceRate<Target> rate;   ///< f_P and its Jacobians at p_next (if requested)
+  Eigen::PartialPivLU<Jacobian> lu;  ///< of I - h ∂f/∂X at p_next (if requested)
   bool converged = false;
 
-  /// Newton iterations allowed; from a guess far above the solution the error
-  /// first halves per iteration, then falls quadratically (1 → 1e-3 in ~15).
+  /// Iterations allowed; from a guess far above the solution the error first
+  /// halves per iteration, then falls quadratically (1 → 1e-3 in ~15).
   static constexpr int kMaxNewton = 40;
 
+  /// Solves the step from p (guess: the starting point if finite, else p). With
+  /// `derivatives`, rate and lu are left at the solution for the implicit
+  /// function theorem; without, only p_next is meaningful.
   void solve(const KalmanBucy<Target>& kb, const Vec<double, np>& p, const Mat3<double>& W, double h,
-             const Vec<double, np>* guess) {
+             const Vec<double, np>* guess, bool derivatives = true) {
     p_next = guess && guess->allFinite() ? *guess : p;
-    rate = covariance_rate(kb, p_next, W);
     converged = false;
+    bool refresh = true;
+    double last_step = std::numeric_limits<double>::infinity();
     for (int it = 0; it < kMaxNewton; ++it) {
-      const Vec<double, np> G = p_next - p - h * rate.f;
-      const Mat<double, np, np> J = Mat<double, np, np>::Identity() - h * rate.dp;
-      const Vec<double, np> dX = J.partialPivLu().solve(G);
-      p_next -= dX;
-      rate = covariance_rate(kb, p_next, W);
-      if (dX.norm() <= 1e-12 * (1e-6 + p_next.norm())) {
-        converged = p_next.allFinite();
-        break;
+      Vec<double, np> G;
+      if (refresh) {
+        rate = covariance_rate(kb, p_next, W);
+        lu.compute(Jacobian::Identity() - h * rate.dp);
+        G = p_next - p - h * rate.f;
+      } else {
+        G = p_next - p - h * covariance_rate_value(kb, p_next, W);
       }
+      const Vec<double, np> dX = lu.solve(G);
+      p_next -= dX;
+      const double step = dX.norm(), scale = 1e-6 + p_next.norm();
+      if (!std::isfinite(step)) break;
+      if (!(step <= 1e-12 * scale)) {
+        refresh = step > 1e-3 * scale || step > 0.05 * last_step;
+        last_step = step;
+        continue;
+      }
+      converged = p_next.allFinite();
+      break;
+    }
+    if (converged && derivatives) {
+      rate = covariance_rate(kb, p_next, W);
+      lu.compute(Jacobian::Identity() - h * rate.dp);
     }
   }
 };
@@ -202,8 +253,7 @@ class CoupledStep {
     cov.solve(kb, p, W, h, p_guess);
     out.status = cov.converged ? CovarianceStepStatus::Converged : CovarianceStepStatus::NotConverged;
     // Implicit function theorem at the solution: (I - h ∂f/∂X) dX = dp + h ∂f/∂W dW.
-    const Mat<double, np, np> J = Mat<double, np, np>::Identity() - h * cov.rate.dp;
-    const auto lu = J.partialPivLu();
+    const auto& lu = cov.lu;
     out.p_next = cov.p_next;
     out.P_p = lu.solve(Mat<double, np, np>::Identity());
     const Mat<double, np, 6> dX_dW = lu.solve((h * cov.rate.dW).eval());

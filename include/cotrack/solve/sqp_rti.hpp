@@ -20,12 +20,14 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <tuple>
 
 #include "cotrack/estimate/kalman_bucy.hpp"
 #include "cotrack/ocp/costs.hpp"
 #include "cotrack/ocp/coupled_step.hpp"
+#include "cotrack/ocp/distance_constraints.hpp"
 #include "cotrack/ocp/team.hpp"
 #include "cotrack/solve/active_set_qp.hpp"
 #include "cotrack/solve/condense.hpp"
@@ -89,6 +91,9 @@ struct NmpcSettings {
   double variance_guard = 1e-8;    ///< √x is continued linearly below this [m²]
   double information_floor = 1e-6; ///< εI added to the fused information for TraceR [1/m²]
   AvoidanceSettings avoidance{};
+  /// Hard minimum-distance constraints (eq. 4.34) between agents and from the
+  /// obstacles, fixed on or off at construction. Off by default.
+  DistanceConstraintSettings distance_constraints{};
   int max_obstacles = 0;           ///< capacity for set_obstacles (fixed at construction)
   /// A measured quaternion with |‖q‖ - 1| above this is rejected; below it is normalised.
   double quaternion_tolerance = 1e-3;
@@ -111,6 +116,7 @@ struct NmpcSettings {
     if (!(avoidance.weight >= 0) || !(avoidance.agent_distance >= 0) || !(avoidance.obstacle_margin >= 0))
       return "avoidance settings must be non-negative";
     if (max_obstacles < 0) return "max_obstacles must be >= 0";
+    if (const char* e = distance_constraints.validate()) return e;
     if (!(quaternion_tolerance > 0)) return "quaternion_tolerance must be positive";
     return qp.validate();
   }
@@ -133,6 +139,13 @@ struct NmpcResult {
   /// state started outside the bounds further than the rate limits can undo);
   /// those rows were relaxed to the reachable band so the QP stays feasible.
   bool bounds_relaxed = false;
+  /// True when some hard distance row asked for more separation than the rate
+  /// bounds can give; it was relaxed to the most they can give (e.g. agents that
+  /// start too close: the plan then separates them as fast as it can).
+  bool distance_relaxed = false;
+  /// True when the QP with the distance rows was infeasible even so (rows that
+  /// are each reachable but not together); it was solved again without them.
+  bool distance_dropped = false;
   NmpcCost cost{};                 ///< at the last linearisation point
   double step_norm = 0;            ///< ‖Δu‖ of the last QP step
   double prepare_us = 0;           ///< time in preparation (shift, linearise, condense) [µs]
@@ -173,18 +186,21 @@ class TrackingNmpc {
         h_(settings.horizon / N),
         tau_(settings.control_period > 0 ? settings.control_period : settings.horizon / N),
         rows_per_node_(perception_rows() + K * (K - 1) / 2 + K * settings.max_obstacles),
+        distance_rows_per_node_(settings.distance_constraints.enabled ? K * (K - 1) / 2 + K * settings.max_obstacles
+                                                                      : 0),
         ws_(std::make_unique<Workspace>()),
-        qp_(num_variables, num_force_rows, settings.qp) {
+        qp_(num_variables, num_force_rows + N * distance_rows_per_node_, settings.qp) {
     prepare_workspace(*ws_);
     coupling_rows_.setZero((N + 1) * rows_per_node_, num_variables);
     obstacles_.assign(static_cast<std::size_t>(settings.max_obstacles), SphereObstacle{});
     H_.setZero(num_variables, num_variables);
     g_.setZero(num_variables);
-    A_.setZero(num_force_rows, num_variables);
+    A_.setZero(num_force_rows + N * distance_rows_per_node_, num_variables);
+    distance_lin_.assign(static_cast<std::size_t>(N * distance_rows_per_node_), DistanceLinearization{});
     lb_.setZero(num_variables);
     ub_.setZero(num_variables);
-    lbA_.setZero(num_force_rows);
-    ubA_.setZero(num_force_rows);
+    lbA_.setZero(A_.rows());
+    ubA_.setZero(A_.rows());
     du_.setZero(num_variables);
     TeamT::for_each_agent([&](auto I) {
       using A = Agent<I>;
@@ -330,8 +346,19 @@ class TrackingNmpc {
       }
       const auto tq = Clock::now();
       result.bounds_relaxed = build_gradient_and_bounds(x0, p0) || result.bounds_relaxed;
-      const QpInfo info = matrices_loaded_ ? qp_.resolve_same_matrices(g_, lb_, ub_, lbA_, ubA_)
-                                           : qp_.solve(H_, g_, A_, lb_, ub_, lbA_, ubA_);
+      if (distance_rows_per_node_ > 0) result.distance_relaxed = distance_bounds() || result.distance_relaxed;
+      auto solve_qp = [&] {
+        return matrices_loaded_ ? qp_.resolve_same_matrices(g_, lb_, ub_, lbA_, ubA_)
+                                : qp_.solve(H_, g_, A_, lb_, ub_, lbA_, ubA_);
+      };
+      QpInfo info = solve_qp();
+      if (info.status == QpStatus::Infeasible && distance_rows_per_node_ > 0) {
+        lbA_.tail(N * distance_rows_per_node_).setConstant(-std::numeric_limits<double>::infinity());
+        const int first_iterations = info.iterations;
+        info = solve_qp();
+        info.iterations += first_iterations;
+        result.distance_dropped = true;
+      }
       result.qp_us += micros(tq);
       result.qp_iterations += info.iterations;
       result.qp_status = info.status;
@@ -390,7 +417,10 @@ class TrackingNmpc {
   /// Settings in force.
   const NmpcSettings& settings() const { return settings_; }
 
-  /// The last condensed QP (for dumping with write_qp_file and replaying).
+  /// The last condensed QP (for dumping with write_qp_file and replaying). Rows of
+  /// A: N·nu rotor-force rows (node-major), then, with distance constraints on,
+  /// N·(K(K-1)/2 + K·max_obstacles) distance rows (node-major: agent pairs, then
+  /// each agent's obstacles).
   const Eigen::MatrixXd& qp_hessian() const { return H_; }
   const Eigen::VectorXd& qp_gradient() const { return g_; }
   const Eigen::MatrixXd& qp_constraints() const { return A_; }
@@ -464,7 +494,7 @@ class TrackingNmpc {
     Vec<double, 18> sqrt_weights;
     double sqrt_input_weight = 0;
     Vec<double, au> hover, gamma_min, gamma_max, rate_min, rate_max;
-    Eigen::MatrixXd coupling_x;                    // coupling rows' Jacobian wrt this agent's state
+    Eigen::Matrix<double, Eigen::Dynamic, ax> coupling_x;  // coupling rows' Jacobian wrt this agent's state
     AgentCondensing<ax, au, np, N> condensing;
     AgentWork() : coupling_x(0, ax) {}
   };
@@ -484,7 +514,7 @@ class TrackingNmpc {
     AgentTuple agents;
     typename Step::Result step;
     Eigen::VectorXd coupling_r;     // coupling residual values, (N+1)·rows_per_node
-    Eigen::MatrixXd coupling_p;     // their Jacobian wrt the packed covariance
+    Eigen::Matrix<double, Eigen::Dynamic, np> coupling_p;  // their Jacobian wrt the packed covariance
     std::array<std::array<double, K>, N + 1> reference_cost{};
   };
 
@@ -906,16 +936,113 @@ class TrackingNmpc {
         using A = Agent<I>;
         constexpr int off = TeamT::template u_offset<I>;
         auto& a = std::get<I>(w.agents);
+        // Fixed inner sizes (np, nx_a) let Eigen unroll these small products.
+        const auto L_P = w.coupling_p.middleRows(row0, rows_per_node_);
+        const auto L_a = a.coupling_x.middleRows(row0, rows_per_node_);
         for (int j = 0; j < k; ++j) {
-          coupling_rows_.block(row0, j * nu + off, rows_per_node_, A::nu).noalias() =
-              w.coupling_p.middleRows(row0, rows_per_node_).lazyProduct(a.condensing.gamma_p(k, j));
-          coupling_rows_.block(row0, j * nu + off, rows_per_node_, A::nu).noalias() +=
-              a.coupling_x.middleRows(row0, rows_per_node_).lazyProduct(a.condensing.gamma(k, j));
+          auto block = coupling_rows_.middleRows(row0, rows_per_node_).template middleCols<A::nu>(j * nu + off);
+          block.noalias() = L_P.lazyProduct(a.condensing.gamma_p(k, j));
+          block.noalias() += L_a.lazyProduct(a.condensing.gamma(k, j));
         }
       });
     }
     H_.template selfadjointView<Eigen::Lower>().rankUpdate(coupling_rows_.transpose());
     H_.template triangularView<Eigen::StrictlyUpper>() = H_.transpose();
+    if (distance_rows_per_node_ > 0) distance_rows();
+  }
+
+  template <int I>
+  static Vec3<double> position(const State& x) {
+    return x.template segment<3>(TeamT::template x_offset<I> + Agent<I>::ip);
+  }
+
+  /// Rows of the hard distance constraints linearised at the plan: row (k, c) is
+  /// nᵀ Γ_a,p(k, ·) - nᵀ Γ_b,p(k, ·) for a pair, nᵀ Γ_a,p(k, ·) for an obstacle.
+  void distance_rows() {
+    Workspace& w = *ws_;
+    auto rows = A_.bottomRows(N * distance_rows_per_node_);
+    rows.setZero();
+    for (int k = 1; k <= N; ++k) {
+      const int row0 = (k - 1) * distance_rows_per_node_;
+      int c = 0;
+      auto add_agent = [&](auto I, int row, const Vec3<double>& n) {
+        using A = Agent<I>;
+        constexpr int off = TeamT::template u_offset<I>;
+        const auto& a = std::get<I>(w.agents);
+        for (int j = 0; j < k; ++j)
+          rows.template block<1, A::nu>(row, j * nu + off).noalias() +=
+              n.transpose() * a.condensing.gamma(k, j).template middleRows<3>(A::ip);
+      };
+      TeamT::for_each_agent([&](auto I) {
+        TeamT::for_each_agent([&](auto J) {
+          if constexpr (J > I) {
+            DistanceLinearization& lin = distance_lin_[static_cast<std::size_t>(row0 + c)];
+            lin = linearize_distance(position<I>(w.x[k]), position<J>(w.x[k]));
+            add_agent(I, row0 + c, lin.normal);
+            add_agent(J, row0 + c, Vec3<double>(-lin.normal));
+            ++c;
+          }
+        });
+      });
+      TeamT::for_each_agent([&](auto I) {
+        for (int o = 0; o < settings_.max_obstacles; ++o, ++c) {
+          DistanceLinearization& lin = distance_lin_[static_cast<std::size_t>(row0 + c)];
+          lin = linearize_distance(position<I>(w.x[k]), obstacles_[static_cast<std::size_t>(o)].center);
+          if (o < num_obstacles_) add_agent(I, row0 + c, lin.normal);
+        }
+      });
+    }
+  }
+
+  /// Lower bounds of the distance rows for the measured x0 (along the zero-input
+  /// prediction z): d_min - d - nᵀ(z_a - z_b). A row that asks more than the rate
+  /// bounds can give is relaxed to 5 % below the most they can give. Returns
+  /// whether any row was relaxed.
+  bool distance_bounds() {
+    Workspace& w = *ws_;
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    const int first = num_force_rows;
+    const DistanceConstraintSettings& dc = settings_.distance_constraints;
+    auto z_position = [&](auto I, int k) {
+      return Vec3<double>(std::get<I>(w.agents).z[k].template segment<3>(Agent<I>::ip));
+    };
+    for (int k = 1; k <= N; ++k) {
+      const int row0 = (k - 1) * distance_rows_per_node_;
+      int c = 0;
+      TeamT::for_each_agent([&](auto I) {
+        TeamT::for_each_agent([&](auto J) {
+          if constexpr (J > I) {
+            const DistanceLinearization& lin = distance_lin_[static_cast<std::size_t>(row0 + c)];
+            lbA_(first + row0 + c) =
+                dc.agent_distance - lin.distance - lin.normal.dot(z_position(I, k) - z_position(J, k));
+            ++c;
+          }
+        });
+      });
+      TeamT::for_each_agent([&](auto I) {
+        for (int o = 0; o < settings_.max_obstacles; ++o, ++c) {
+          const DistanceLinearization& lin = distance_lin_[static_cast<std::size_t>(row0 + c)];
+          lbA_(first + row0 + c) =
+              o < num_obstacles_ ? obstacles_[static_cast<std::size_t>(o)].radius + dc.obstacle_margin -
+                                       lin.distance - lin.normal.dot(z_position(I, k))
+                                 : -inf;
+        }
+      });
+    }
+    bool relaxed = false;
+    for (int r = first; r < A_.rows(); ++r) {
+      ubA_(r) = inf;
+      if (!std::isfinite(lbA_(r))) continue;
+      // Range of the row over the box lb ≤ Δu ≤ ub.
+      const auto row = A_.row(r);
+      const double reach_hi = row.cwiseMax(0.0).dot(ub_) + row.cwiseMin(0.0).dot(lb_);
+      const double reach_lo = row.cwiseMax(0.0).dot(lb_) + row.cwiseMin(0.0).dot(ub_);
+      if (lbA_(r) > reach_hi) {
+        lbA_(r) = reach_hi - 0.05 * (reach_hi - reach_lo);
+        relaxed = true;
+      }
+    }
+    return relaxed;
   }
 
   /// g(Δx0) and the bounds, for the measured x0: propagates the zero-input
@@ -1060,7 +1187,7 @@ class TrackingNmpc {
         W += team_.cameras[I].template information<double>(xa.template segment<3>(A::ip), xa.template segment<4>(A::iq),
                                                            target_.col(k + 1));
       });
-      cov.solve(covariance_, w.p[k], W, h_, &w.p[k + 1]);
+      cov.solve(covariance_, w.p[k], W, h_, &w.p[k + 1], /*derivatives=*/false);
       if (!cov.converged) return false;
       w.p[k + 1] = cov.p_next;
     }
@@ -1119,10 +1246,12 @@ class TrackingNmpc {
   double h_;
   double tau_;
   int rows_per_node_;
+  int distance_rows_per_node_;        // hard distance rows per node (0: constraints off)
   std::unique_ptr<Workspace> ws_;
   ActiveSetQp<> qp_;
   TargetPrediction target_;
   std::vector<SphereObstacle> obstacles_;
+  std::vector<DistanceLinearization> distance_lin_;  // per distance row, at the plan
   int num_obstacles_ = 0;
   Eigen::MatrixXd coupling_rows_;     // condensed: wrt Δu
   Eigen::VectorXd coupling_now_ = Eigen::VectorXd::Zero(rows_per_node_);

@@ -1,0 +1,48 @@
+#pragma once
+// Hard minimum-distance constraints (thesis section 4.3.2, eq. 4.34): at every
+// node k = 1..N of the horizon
+//   ‖p_a,k - p_b,k‖ ≥ d_min                 for every pair of agents a < b,
+//   ‖p_a,k - c_o‖   ≥ r_o + margin          for every agent and sphere obstacle o.
+// The NMPC linearises each at the current plan, d + nᵀ(Δp_a - Δp_b) ≥ d_min with
+// n the unit vector from b to a, and condenses it into a QP row on Δu. Node 0 is
+// the measured state and cannot be changed, so it carries no row.
+
+#include <cmath>
+
+#include "cotrack/math/types.hpp"
+
+namespace cotrack {
+
+/// Settings of the hard distance constraints; off by default.
+struct DistanceConstraintSettings {
+  bool enabled = false;
+  double agent_distance = 0.8;   ///< d_min between two agents' centres [m]
+  double obstacle_margin = 0.3;  ///< added to an obstacle's radius [m]
+
+  /// nullptr when valid, else what is wrong.
+  const char* validate() const {
+    if (!(agent_distance >= 0) || !std::isfinite(agent_distance)) return "distance constraint agent_distance must be >= 0";
+    if (!(obstacle_margin >= 0) || !std::isfinite(obstacle_margin))
+      return "distance constraint obstacle_margin must be >= 0";
+    return nullptr;
+  }
+};
+
+/// ‖a - b‖ and its gradient with respect to a, n = (a - b)/‖a - b‖. Where a = b the
+/// distance is not differentiable; any unit vector is then a valid linearisation
+/// (the constraint asks to move apart along it) and e_x is used.
+struct DistanceLinearization {
+  double distance = 0;
+  Vec3<double> normal = Vec3<double>::UnitX();
+};
+
+/// The linearisation of ‖a - b‖ at (a, b).
+inline DistanceLinearization linearize_distance(const Vec3<double>& a, const Vec3<double>& b) {
+  DistanceLinearization out;
+  const Vec3<double> diff = a - b;
+  out.distance = diff.norm();
+  if (out.distance > 1e-9) out.normal = diff / out.distance;
+  return out;
+}
+
+}  // namespace cotrack

@@ -1,0 +1,164 @@
+// Specification of TrackingNmpc's hard minimum-distance constraints (eq. 4.34,
+// ocp/distance_constraints.hpp), in closed loop on an RK4 plant:
+// - two quadrotors whose references are 0.3 m apart stop at the minimum distance
+//   (and, without the constraints, do come closer: it is the constraint that holds
+//   them apart);
+// - a quadrotor whose reference lies inside a sphere obstacle stops at its surface
+//   plus the margin;
+// - agents that start too close get relaxed rows, never a failed step, and separate;
+// - the control step still allocates nothing.
+#include "alloc_counter.hpp"
+
+#include <cotrack/integrate/rk4.hpp>
+#include <cotrack/model/presets.hpp>
+#include <cotrack/model/target.hpp>
+#include <cotrack/solve/sqp_rti.hpp>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "check.hpp"
+
+using namespace cotrack;
+
+using Quad = Multirotor<4>;
+using Pair = HomogeneousTeam<Quad, 2>;
+using Solo = Team<Quad>;
+
+namespace {
+
+constexpr int N = 20;
+
+Mat<double, 3, N + 1> static_target(const Vec3<double>& t) {
+  Mat<double, 3, N + 1> m;
+  for (int k = 0; k <= N; ++k) m.col(k) = t;
+  return m;
+}
+
+NmpcSettings settings_with(bool hard, int obstacles = 0) {
+  NmpcSettings s;
+  s.perception = PerceptionObjective::None;
+  s.distance_constraints.enabled = hard;
+  s.distance_constraints.agent_distance = 1.0;
+  s.distance_constraints.obstacle_margin = 0.3;
+  s.max_obstacles = obstacles;
+  return s;
+}
+
+ReferenceWeights position_weights() {
+  ReferenceWeights w;
+  w.position = Vec3<double>(1, 1, 1);  // pull hard towards the references
+  w.input = 1e-3;
+  return w;
+}
+
+/// What a closed-loop flight of the pair did.
+struct PairFlight {
+  double closest = 1e9;        ///< smallest distance between the agents [m]
+  double final_distance = 0;   ///< at the end [m]
+  bool first_step_relaxed = false;
+  int fallbacks = 0;           ///< steps whose input did not come from a new plan
+};
+
+/// Flies the pair for `steps` control periods from `start_separation` apart
+/// towards references 0.3 m apart.
+PairFlight fly_pair(bool hard, int steps, double start_separation) {
+  const Quad quad = presets::thesis_quadrotor();
+  TrackingNmpc<Pair, ConstantPosition, N> nmpc(Pair(quad, quad), ConstantPosition{}, settings_with(hard));
+  nmpc.set_target_prediction(static_target(Vec3<double>::Zero()));
+  for (int i = 0; i < 2; ++i) {
+    AgentReference r;
+    r.position = Vec3<double>(i == 0 ? -0.15 : 0.15, 0, 2);
+    nmpc.set_reference(i, r);
+    nmpc.set_weights(i, position_weights());
+  }
+  auto x = Pair(quad, quad).hover_state(
+      {Vec3<double>(-start_separation / 2, 0, 2), Vec3<double>(start_separation / 2, 0, 2)});
+  const Rk4<Quad> plant(quad, 5);
+  PairFlight flight;
+  for (int i = 0; i < steps; ++i) {
+    const NmpcResult r = nmpc.step(x, Mat3<double>::Identity() * 1e-2);
+    if (i == 0) flight.first_step_relaxed = r.distance_relaxed;
+    flight.fallbacks += r.source != InputSource::Plan;
+    for (int a = 0; a < 2; ++a) {
+      auto xa = x.segment<17>(17 * a);
+      xa = plant.step(Vec<double, 17>(xa), Vec<double, 4>(nmpc.rate_command().segment<4>(4 * a)), nmpc.interval());
+      xa.segment<4>(3).normalize();
+    }
+    flight.final_distance = (x.segment<3>(0) - x.segment<3>(17)).norm();
+    flight.closest = std::min(flight.closest, flight.final_distance);
+  }
+  return flight;
+}
+
+void agents_keep_the_minimum_distance() {
+  const PairFlight free = fly_pair(false, 120, 2.0);
+  const PairFlight held = fly_pair(true, 120, 2.0);
+  std::printf("references 0.3 m apart, d_min 1.0 m: closest approach %.4f m unconstrained, %.4f m constrained\n",
+              free.closest, held.closest);
+  CHECK(free.closest < 0.6);   // the references really pull them together
+  CHECK(held.closest > 0.995);  // linearised at the plan: a few mm of linearisation error at most
+  CHECK(held.final_distance < 1.02);  // and they do go as close as allowed
+  CHECK(held.fallbacks == 0);
+}
+
+void agents_that_start_too_close_separate() {
+  // 0.5 m apart with d_min 1.0 m: the first rows are out of reach of the rate
+  // bounds, so they are relaxed; the plan separates the agents instead of failing.
+  const PairFlight flight = fly_pair(true, 120, 0.5);
+  std::printf("start 0.5 m apart (d_min 1.0 m): first step relaxed %d, after 6 s %.4f m apart, %d fallbacks\n",
+              flight.first_step_relaxed, flight.final_distance, flight.fallbacks);
+  CHECK(flight.first_step_relaxed);
+  CHECK(flight.fallbacks == 0);
+  CHECK(flight.final_distance > 0.995);
+}
+
+void obstacle_surface_stops_the_agent() {
+  const Quad quad = presets::thesis_quadrotor();
+  TrackingNmpc<Solo, ConstantPosition, N> nmpc(Solo(quad), ConstantPosition{}, settings_with(true, 2));
+  nmpc.set_target_prediction(static_target(Vec3<double>::Zero()));
+  const SphereObstacle obstacles[2] = {{Vec3<double>(1.0, 0, 2), 0.4}, {Vec3<double>(-5, -5, 2), 1.0}};
+  CHECK(nmpc.set_obstacles(obstacles, 2));
+  AgentReference r;
+  r.position = obstacles[0].center;  // the reference lies inside the first sphere
+  nmpc.set_reference(0, r);
+  nmpc.set_weights(0, position_weights());
+  Vec<double, 17> x = quad.hover_state(Vec3<double>(-0.5, 0, 2));
+  const Rk4<Quad> plant(quad, 5);
+  double closest = 1e9;
+  long worst_allocations = 0;
+  for (int i = 0; i < 120; ++i) {
+    cotrack_test::AllocationCounter count;
+    const NmpcResult res = nmpc.step(x, Mat3<double>::Identity() * 1e-2);
+    worst_allocations = std::max(worst_allocations, count.allocations());
+    CHECK(res.source == InputSource::Plan);
+    x = plant.step(x, nmpc.rate_command(), nmpc.interval());
+    x.segment<4>(3).normalize();
+    closest = std::min(closest, (x.head<3>() - obstacles[0].center).norm());
+  }
+  const double final_distance = (x.head<3>() - obstacles[0].center).norm();
+  std::printf("obstacle r 0.4 m + margin 0.3 m: closest %.4f m, final %.4f m from its centre; %ld allocations\n",
+              closest, final_distance, worst_allocations);
+  CHECK(closest > 0.695);
+  CHECK(final_distance < 0.72);
+  CHECK(worst_allocations == 0);
+}
+
+void settings_are_validated() {
+  NmpcSettings s;
+  s.distance_constraints.agent_distance = -1;
+  CHECK(s.validate() != nullptr);
+  s.distance_constraints.agent_distance = 1;
+  s.distance_constraints.obstacle_margin = std::numeric_limits<double>::quiet_NaN();
+  CHECK(s.validate() != nullptr);
+}
+
+}  // namespace
+
+int main() {
+  agents_keep_the_minimum_distance();
+  agents_that_start_too_close_separate();
+  obstacle_surface_stops_the_agent();
+  settings_are_validated();
+  return cotrack_test::report("nmpc_distance_constraints");
+}
