@@ -3,10 +3,16 @@
 
 option(COTRACK_WERROR "Treat warnings as errors in cotrack's own targets" ON)
 option(COTRACK_SANITIZE "Build cotrack's own targets with AddressSanitizer and UBSan" OFF)
+# Off by default so binaries run on any x86-64; the bench preset turns it on. Build
+# every translation unit that shares Eigen types with the same -march.
+option(COTRACK_NATIVE "Build cotrack's own targets with -march=native" OFF)
 
 add_library(cotrack_warnings INTERFACE)
 target_compile_options(cotrack_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${COTRACK_WERROR}>:-Werror>)
+if(COTRACK_NATIVE)
+  target_compile_options(cotrack_warnings INTERFACE -march=native)
+endif()
 if(COTRACK_SANITIZE)
   target_compile_options(cotrack_warnings INTERFACE
     -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)

@@ -55,6 +55,7 @@ ReferenceWeights position_weights() {
 /// What a closed-loop flight of the pair did.
 struct PairFlight {
   double closest = 1e9;        ///< smallest distance between the agents [m]
+  double farthest = 0;         ///< largest distance between the agents [m]
   double final_distance = 0;   ///< at the end [m]
   bool first_step_relaxed = false;
   int fallbacks = 0;           ///< steps whose input did not come from a new plan
@@ -87,6 +88,7 @@ PairFlight fly_pair(bool hard, int steps, double start_separation) {
     }
     flight.final_distance = (x.segment<3>(0) - x.segment<3>(17)).norm();
     flight.closest = std::min(flight.closest, flight.final_distance);
+    flight.farthest = std::max(flight.farthest, flight.final_distance);
   }
   return flight;
 }
@@ -106,8 +108,12 @@ void agents_that_start_too_close_separate() {
   // 0.5 m apart with d_min 1.0 m: the first rows are out of reach of the rate
   // bounds, so they are relaxed; the plan separates the agents instead of failing.
   const PairFlight flight = fly_pair(true, 120, 0.5);
-  std::printf("start 0.5 m apart (d_min 1.0 m): first step relaxed %d, after 6 s %.4f m apart, %d fallbacks\n",
-              flight.first_step_relaxed, flight.final_distance, flight.fallbacks);
+  // Known weakness, reported rather than hidden: the full Gauss-Newton steps from
+  // this far outside the constraint overshoot (the agents fly several metres
+  // apart before settling); slack variables would make the recovery gentler.
+  std::printf("start 0.5 m apart (d_min 1.0 m): first step relaxed %d, farthest %.2f m, after 6 s %.4f m apart, "
+              "%d fallbacks\n",
+              flight.first_step_relaxed, flight.farthest, flight.final_distance, flight.fallbacks);
   CHECK(flight.first_step_relaxed);
   CHECK(flight.fallbacks == 0);
   CHECK(flight.final_distance > 0.995);

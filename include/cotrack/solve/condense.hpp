@@ -17,6 +17,8 @@
 // The blocks are small and fixed-size, so products are evaluated coefficient-wise
 // (lazyProduct): Eigen's blocked GEMM path costs more in packing than it saves here.
 
+#include <array>
+#include <utility>
 #include <vector>
 
 #include "cotrack/math/types.hpp"
@@ -38,43 +40,57 @@ class AgentCondensing {
 
   /// Γ_a(k, j) for 0 ≤ j < k ≤ N (agent state sensitivity to its own input j).
   const MatXU& gamma(int k, int j) const { return gamma_[lower_block_index(k, j)]; }
+  /// Γ_a(k, 0..k-1) side by side (NX x NU·k).
+  Eigen::Map<const Mat<double, NX, Eigen::Dynamic>> gamma_row(int k) const {
+    return {gamma_[lower_block_index(k, 0)].data(), NX, NU * k};
+  }
+  /// Γ_Pa(k, 0..k-1) side by side (NP x NU·k).
+  Eigen::Map<const Mat<double, NP, Eigen::Dynamic>> gamma_p_row(int k) const {
+    return {gamma_p_[lower_block_index(k, 0)].data(), NP, NU * k};
+  }
   /// Γ_Pa(k, j): covariance sensitivity to this agent's input j.
   const MatPU& gamma_p(int k, int j) const { return gamma_p_[lower_block_index(k, j)]; }
 
   /// Forward recursions Γ(j+1, j) = B_j, Γ(k+1, j) = A_k Γ(k, j) and
-  /// Γ_P(j+1, j) = B_P,j, Γ_P(k+1, j) = A_PP,k Γ_P(k, j) + A_P,k Γ(k, j).
+  /// Γ_P(j+1, j) = B_P,j, Γ_P(k+1, j) = A_PP,k Γ_P(k, j) + A_P,k Γ(k, j),
+  /// one product per node over all earlier inputs j at once.
   template <class ArrA, class ArrB, class ArrAP, class ArrBP, class ArrAPP>
   void sensitivities(const ArrA& A, const ArrB& B, const ArrAP& A_P, const ArrBP& B_P, const ArrAPP& A_PP) {
-    for (int j = 0; j < N; ++j) {
-      gamma_[lower_block_index(j + 1, j)] = B[j];
-      gamma_p_[lower_block_index(j + 1, j)] = B_P[j];
-      for (int k = j + 1; k < N; ++k) {
-        const MatXU& G = gamma_[lower_block_index(k, j)];
-        MatPU& GP_next = gamma_p_[lower_block_index(k + 1, j)];
-        GP_next.noalias() = A_PP[k].lazyProduct(gamma_p_[lower_block_index(k, j)]);
-        GP_next.noalias() += A_P[k].lazyProduct(G);
-        gamma_[lower_block_index(k + 1, j)].noalias() = A[k].lazyProduct(G);
+    for (int k = 0; k < N; ++k) {
+      if (k > 0) {
+        const auto G = gamma_row(k);
+        row_of_gamma(k + 1, k).noalias() = A[k] * G;
+        auto GP_next = row_of_gamma_p(k + 1, k);
+        GP_next.noalias() = A_PP[k] * gamma_p_row(k);
+        GP_next.noalias() += A_P[k] * G;
       }
+      gamma_[lower_block_index(k + 1, k)] = B[k];
+      gamma_p_[lower_block_index(k + 1, k)] = B_P[k];
     }
   }
 
   /// Adds this agent's block-diagonal reference Hessian Σ_k Γ(k,i)ᵀ Q_k Γ(k,j) into
-  /// H (both triangles) at input columns j·nu_total + offset.
+  /// H (both triangles) at input columns j·nu_total + offset, by Andersson's
+  /// backward recursion W_N(j) = Q_N Γ(N, j), H(i, j) = B_iᵀ W_i+1(j),
+  /// W_i(j) = Q_i Γ(i, j) + A_iᵀ W_i+1(j), run for all columns j at once.
   template <class ArrA, class ArrB, class ArrQ, class Hessian>
-  void add_hessian(const ArrA& A, const ArrB& B, const ArrQ& Q, int nu_total, int offset, Hessian& H) const {
-    Mat<double, NX, NU> W, W_next;
-    for (int j = 0; j < N; ++j) {
-      // W_N = Q_N Γ(N, j); walk back to W_{j+1}, emitting H(i, j) = B_iᵀ W_{i+1}.
-      W_next.noalias() = Q[N].lazyProduct(gamma(N, j));
-      for (int i = N - 1; i >= j; --i) {
-        const Mat<double, NU, NU> Hij = B[i].transpose().lazyProduct(W_next);
+  void add_hessian(const ArrA& A, const ArrB& B, const ArrQ& Q, int nu_total, int offset, Hessian& H) {
+    Mat<double, NX, NU * N>* W = &w_[0];
+    Mat<double, NX, NU * N>* W_prev = &w_[1];
+    W->noalias() = Q[N] * gamma_row(N);
+    for (int i = N - 1; i >= 0; --i) {
+      const int cols = NU * (i + 1);
+      h_row_.leftCols(cols).noalias() = B[i].transpose() * W->leftCols(cols);
+      for (int j = 0; j <= i; ++j) {
+        const Mat<double, NU, NU> Hij = h_row_.template middleCols<NU>(NU * j);
         H.template block<NU, NU>(i * nu_total + offset, j * nu_total + offset) += Hij;
         if (i != j) H.template block<NU, NU>(j * nu_total + offset, i * nu_total + offset) += Hij.transpose();
-        if (i > j) {
-          W.noalias() = Q[i].lazyProduct(gamma(i, j));
-          W.noalias() += A[i].transpose().lazyProduct(W_next);
-          W_next = W;
-        }
+      }
+      if (i > 0) {
+        std::swap(W, W_prev);
+        auto next = W->leftCols(NU * i);
+        next.noalias() = A[i].transpose() * W_prev->leftCols(NU * i);
+        next.noalias() += Q[i] * gamma_row(i);
       }
     }
   }
@@ -96,8 +112,18 @@ class AgentCondensing {
   }
 
  private:
+  // Γ(k, 0..k-1) as one NX x NU·k matrix: the packed blocks of a node are adjacent.
+  Eigen::Map<Mat<double, NX, Eigen::Dynamic>> row_of_gamma(int k, int count = -1) {
+    return {gamma_[lower_block_index(k, 0)].data(), NX, NU * (count < 0 ? k : count)};
+  }
+  Eigen::Map<Mat<double, NP, Eigen::Dynamic>> row_of_gamma_p(int k, int count = -1) {
+    return {gamma_p_[lower_block_index(k, 0)].data(), NP, NU * (count < 0 ? k : count)};
+  }
+
   std::vector<MatXU> gamma_;
   std::vector<MatPU> gamma_p_;
+  std::array<Mat<double, NX, NU * N>, 2> w_;  // W_i+1 and W_i of add_hessian
+  Mat<double, NU, NU * N> h_row_;            // H(i, 0..i) of add_hessian
 };
 
 }  // namespace cotrack

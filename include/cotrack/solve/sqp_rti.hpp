@@ -366,9 +366,11 @@ class TrackingNmpc {
       const bool usable = (info.status == QpStatus::Solved || info.status == QpStatus::MaxIterations) &&
                           qp_.solution().allFinite();
       if (!usable) {
-        qp_.reset();
-        matrices_loaded_ = false;
-        return fallback(x0_in, NmpcStatus::QpFailed, result, t0);
+        // The plan that gave this QP is not trusted again: the fallback uses its
+        // shifted input once, and the next call starts from a forward simulation.
+        const NmpcResult out = fallback(x0_in, NmpcStatus::QpFailed, result, t0);
+        reset();
+        return out;
       }
       du_ = qp_.solution().cwiseMax(lb_).cwiseMin(ub_);
       result.step_norm = du_.norm();
@@ -495,6 +497,7 @@ class TrackingNmpc {
     double sqrt_input_weight = 0;
     Vec<double, au> hover, gamma_min, gamma_max, rate_min, rate_max;
     Eigen::Matrix<double, Eigen::Dynamic, ax> coupling_x;  // coupling rows' Jacobian wrt this agent's state
+    Eigen::Matrix<double, Eigen::Dynamic, au * N> coupling_rows;  // one node's rows wrt this agent's Δu
     AgentCondensing<ax, au, np, N> condensing;
     AgentWork() : coupling_x(0, ax) {}
   };
@@ -526,6 +529,7 @@ class TrackingNmpc {
     TeamT::for_each_agent([&](auto I) {
       auto& a = std::get<I>(w.agents);
       a.coupling_x.setZero(rows, Agent<I>::nx);
+      a.coupling_rows.setZero(rows_per_node_, Agent<I>::nu * N);
       if (&w != ws_.get()) {
         const auto& live = std::get<I>(ws_->agents);
         a.reference = live.reference;
@@ -936,14 +940,13 @@ class TrackingNmpc {
         using A = Agent<I>;
         constexpr int off = TeamT::template u_offset<I>;
         auto& a = std::get<I>(w.agents);
-        // Fixed inner sizes (np, nx_a) let Eigen unroll these small products.
-        const auto L_P = w.coupling_p.middleRows(row0, rows_per_node_);
-        const auto L_a = a.coupling_x.middleRows(row0, rows_per_node_);
-        for (int j = 0; j < k; ++j) {
-          auto block = coupling_rows_.middleRows(row0, rows_per_node_).template middleCols<A::nu>(j * nu + off);
-          block.noalias() = L_P.lazyProduct(a.condensing.gamma_p(k, j));
-          block.noalias() += L_a.lazyProduct(a.condensing.gamma(k, j));
-        }
+        // One product over all inputs j < k, then scattered into the team's columns.
+        auto rows_k = a.coupling_rows.leftCols(A::nu * k);
+        rows_k.noalias() = w.coupling_p.middleRows(row0, rows_per_node_) * a.condensing.gamma_p_row(k);
+        rows_k.noalias() += a.coupling_x.middleRows(row0, rows_per_node_) * a.condensing.gamma_row(k);
+        for (int j = 0; j < k; ++j)
+          coupling_rows_.middleRows(row0, rows_per_node_).template middleCols<A::nu>(j * nu + off) =
+              rows_k.template middleCols<A::nu>(A::nu * j);
       });
     }
     H_.template selfadjointView<Eigen::Lower>().rankUpdate(coupling_rows_.transpose());
@@ -996,8 +999,10 @@ class TrackingNmpc {
 
   /// Lower bounds of the distance rows for the measured x0 (along the zero-input
   /// prediction z): d_min - d - nᵀ(z_a - z_b). A row that asks more than the rate
-  /// bounds can give is relaxed to 5 % below the most they can give. Returns
-  /// whether any row was relaxed.
+  /// bounds can give is relaxed to half the most they can give (never below 0,
+  /// "no closer than the current prediction"): asking for the most would demand
+  /// bang-bang rates at every early node at once, which the rows of different
+  /// nodes cannot all meet. Returns whether any row was relaxed.
   bool distance_bounds() {
     Workspace& w = *ws_;
     constexpr double inf = std::numeric_limits<double>::infinity();
@@ -1036,9 +1041,8 @@ class TrackingNmpc {
       // Range of the row over the box lb ≤ Δu ≤ ub.
       const auto row = A_.row(r);
       const double reach_hi = row.cwiseMax(0.0).dot(ub_) + row.cwiseMin(0.0).dot(lb_);
-      const double reach_lo = row.cwiseMax(0.0).dot(lb_) + row.cwiseMin(0.0).dot(ub_);
       if (lbA_(r) > reach_hi) {
-        lbA_(r) = reach_hi - 0.05 * (reach_hi - reach_lo);
+        lbA_(r) = std::max(0.0, 0.5 * reach_hi);
         relaxed = true;
       }
     }
