@@ -93,7 +93,8 @@ struct KnownQp {
   VectorXd x, zb, zr;
 };
 
-KnownQp make_known_qp(int n, int m, double active_share, unsigned seed, bool banded = false) {
+KnownQp make_known_qp(int n, int m, double active_share, unsigned seed, bool banded = false,
+                      const MatrixXd* rows = nullptr) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0), pos(0.2, 1.5);
   std::bernoulli_distribution coin(0.5), rare(0.1);
@@ -102,6 +103,7 @@ KnownQp make_known_qp(int n, int m, double active_share, unsigned seed, bool ban
   MatrixXd M = MatrixXd::NullaryExpr(n, n, [&] { return u(rng); });
   p.H = M.transpose() * M / n + 0.05 * MatrixXd::Identity(n, n);
   p.A = MatrixXd::NullaryExpr(m, n, [&] { return u(rng); });
+  if (rows) p.A = *rows;
   if (banded) {  // rows with leading and trailing zeros, like condensed-MPC rows
     for (int r = 0; r < m; ++r) {
       const int first = (r * n) / (2 * m), last = std::min(n, first + 1 + (r * 7) % (n / 2 + 1));
@@ -144,6 +146,33 @@ KnownQp make_known_qp(int n, int m, double active_share, unsigned seed, bool ban
   for (int k = 0; k < m; ++k) make(ax(k), p.lbA(k), p.ubA(k), q.zr(k));
   p.g = -p.H * q.x - q.zb - p.A.transpose() * q.zr;
   return q;
+}
+
+// Rows shaped like condensed-MPC input constraints: cumulative sums over the
+// steps of each of nu inputs (each row is an earlier row plus one entry), with
+// some exact duplicates, rows that differ from an earlier one in two entries,
+// and a few dense rows in between (collision-like).
+MatrixXd structured_rows(int n, int m, int nu, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  MatrixXd A = MatrixXd::Zero(m, n);
+  const int steps = n / nu;
+  for (int r = 0; r < m; ++r) {
+    const int kind = r % 11;
+    if (kind == 10) {
+      A.row(r) = MatrixXd::NullaryExpr(1, n, [&] { return u(rng); });
+    } else if (kind == 9 && r > 0) {
+      A.row(r) = A.row(r - 1);  // duplicate
+    } else if (kind == 8 && r > 2) {
+      A.row(r) = A.row(r - 2);
+      A(r, rng() % n) += 0.5;
+      A(r, rng() % n) -= 0.25;
+    } else {
+      const int k = (r / nu) % steps, a = r % nu;
+      for (int j = 0; j <= k; ++j) A(r, j * nu + a) = 0.05 * (1.0 + 0.1 * a);
+    }
+  }
+  return A;
 }
 
 // Brute force: every assignment of {inactive, lower, upper} to the constraints,
@@ -272,6 +301,48 @@ void test_banded_rows() {
     check_solution(s, q.p, info);
     CHECK((s.solution() - q.x).cwiseAbs().maxCoeff() <= 1e-7 * (1 + q.x.cwiseAbs().maxCoeff()));
   }
+}
+
+// Cumulative-sum, duplicate and dense rows mixed: the solver's packed rows,
+// their base-row recurrence and both ways of forming normals (substitution and
+// the explicit inverse factor) give the known solution, cold and warm.
+void test_structured_rows() {
+  const int sizes[][3] = {{40, 40, 2}, {80, 80, 4}, {120, 100, 4}, {160, 160, 8}};
+  unsigned seed = 300;
+  for (const auto& sz : sizes) {
+    const int n = sz[0], m = sz[1];
+    const MatrixXd A = structured_rows(n, m, sz[2], seed);
+    for (double share : {0.05, 0.3, 0.6}) {
+      const KnownQp q = make_known_qp(n, m, share, seed++, false, &A);
+      ActiveSetQp<> s(n, m);
+      const QpInfo info = solve(s, q.p);
+      check_solution(s, q.p, info);
+      CHECK((s.solution() - q.x).cwiseAbs().maxCoeff() <= 1e-7 * (1 + q.x.cwiseAbs().maxCoeff()));
+      // from the optimal working set, with the batched normals of a rebuild
+      ActiveSetQp<> t(n, m);
+      CHECK(t.set_working_set(s.working_set()));
+      const QpInfo user = solve(t, q.p);
+      check_solution(t, q.p, user);
+      CHECK(user.iterations <= 1);
+      CHECK((t.solution() - s.solution()).cwiseAbs().maxCoeff() <= 1e-9 * (1 + q.x.cwiseAbs().maxCoeff()));
+      // a perturbed g, resolved with the cached normals
+      QpProblem r = q.p;
+      r.g *= 1.05;
+      const QpInfo re = s.resolve_same_matrices(r.g, r.lb, r.ub, r.lbA, r.ubA);
+      check_solution(s, r, re);
+    }
+  }
+  // NaN or inf in a row that is stored as a difference to an earlier row
+  const MatrixXd rows = structured_rows(40, 40, 2, 5);
+  const QpProblem p = make_known_qp(40, 40, 0.3, 77, false, &rows).p;
+  ActiveSetQp<> s(40, 40);
+  QpProblem bad = p;
+  bad.A(7, 2) = std::numeric_limits<double>::quiet_NaN();  // row 7 = row 5 + one entry
+  CHECK(solve(s, bad).status == QpStatus::InvalidInput);
+  bad = p;
+  bad.A(9, 0) = bad.A(8, 0) = kInf;  // a duplicate pair
+  CHECK(solve(s, bad).status == QpStatus::InvalidInput);
+  CHECK(solve(s, p).status == QpStatus::Solved);
 }
 
 void test_brute_force() {
@@ -499,6 +570,38 @@ void test_degenerate() {
   CHECK((a.solution() - k.x).cwiseAbs().maxCoeff() <= 1e-7);
 }
 
+// Highly degenerate: far more constraints active at x* than variables, most
+// with zero multipliers, plus exact duplicates; the zero-length steps this
+// causes must not cycle.
+void test_degenerate_vertex() {
+  for (unsigned seed = 400; seed < 406; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0), pos(0.2, 1.0);
+    const int n = 2 + static_cast<int>(seed % 3) * 4, m = 60;
+    QpProblem p;
+    MatrixXd M = MatrixXd::NullaryExpr(n, n, [&] { return u(rng); });
+    p.H = M.transpose() * M + 0.1 * MatrixXd::Identity(n, n);
+    const VectorXd x = VectorXd::NullaryExpr(n, [&] { return u(rng); });
+    p.A = MatrixXd::NullaryExpr(m, n, [&] { return u(rng); });
+    for (int r = 1; r < m; r += 7) p.A.row(r) = p.A.row(r - 1);
+    p.lb = VectorXd::Constant(n, -1e20);
+    p.ub = VectorXd::Constant(n, 1e20);
+    p.lbA = VectorXd::Constant(m, -1e20);
+    p.ubA = p.A * x;
+    VectorXd z = VectorXd::Zero(m);
+    for (int r = 0; r < m; ++r) {
+      if (r % 3 != 0) p.ubA(r) += pos(rng);  // two thirds inactive
+      else if (r < 3 * (n - 1)) z(r) = pos(rng);
+    }
+    p.g = -p.H * x - p.A.transpose() * z;
+    ActiveSetQp<> s(n, m);
+    const QpInfo info = solve(s, p);
+    check_solution(s, p, info);
+    CHECK((s.solution() - x).cwiseAbs().maxCoeff() <= 1e-8);
+    CHECK(info.iterations < 200);
+  }
+}
+
 void test_equalities() {
   const KnownQp k = make_known_qp(12, 10, 0.0, 5);
   QpProblem p = k.p;
@@ -660,10 +763,12 @@ void test_no_allocation() {
 int main() {
   test_known_solutions();
   test_banded_rows();
+  test_structured_rows();
   test_brute_force();
   test_reference_files();
   test_infeasible();
   test_degenerate();
+  test_degenerate_vertex();
   test_equalities();
   test_psd_hessian();
   test_invalid_input();

@@ -34,6 +34,16 @@
 // - Normals are computed lazily, only for constraints that are ever violated or
 //   in W, and kept until H or A change; `resolve_same_matrices` reuses L, those
 //   normals, the y_k and the Gram factor outright (O(n² + mn) per change).
+//   When many normals are needed (a cold start), L⁻¹ is formed once (n³/6):
+//   then a bound's normal is a column of L⁻¹ and a row's is a combination of
+//   the columns of its non-zeros, instead of a substitution each.
+// - Condensed-MPC rows (cumulative sums of the inputs) are sparse and each is
+//   an earlier row plus one entry; A's non-zeros are packed per row and such
+//   rows are stored as that difference, so A x costs about one multiply-add
+//   per row (scan_rows).
+// - The vector kernels (detail/qp_kernels.hpp) fuse four columns per pass;
+//   Eigen's dynamic-size routines spent more time in dispatch than arithmetic
+//   at these sizes.
 // - Degeneracy is handled as in DAQP: a constraint whose normal lies in the span
 //   of the working set (duplicate or dependent rows) is added after the
 //   multipliers are moved along the null direction until one working-set member
@@ -47,13 +57,17 @@
 // Invariants between steps: λ ≥ 0 on the inequalities of W, the members'
 // normals are linearly independent (Gram pivots > singular_tolerance), and the
 // dual objective -½‖Σ λ_k side_k n̂_k‖² - e_Wᵀ λ never decreases, so the
-// method terminates (cycling in degenerate cases is bounded by max_iterations).
+// method terminates unless degenerate zero-length steps cycle. As a safeguard,
+// after 8 such steps in a row the entering and leaving constraints are chosen
+// by smallest index (Bland's rule) until the multipliers move again; the
+// iteration cap stays the final bound.
 //
 // Sign convention of the multipliers (original units): H x + g + z_b + Aᵀ z_A = 0
 // with z > 0 where an upper bound is active, z < 0 where a lower bound is, 0 else.
 
 #include "cotrack/solve/detail/dense_cholesky.hpp"
 #include "cotrack/solve/detail/gram_ldl.hpp"
+#include "cotrack/solve/detail/qp_kernels.hpp"
 #include "cotrack/solve/detail/qp_storage.hpp"
 
 #include <Eigen/Core>
@@ -181,8 +195,13 @@ class ActiveSetQp {
         settings_(checked(settings)),
         h_(n, n),
         l_(n, n),
-        dinv_(n, detail::kTriangularBlock),
+        linv_(n, n),
+        inv_diag_(n),
         a_(m, n),
+        avals_(m, n),
+        aidx_(m, n),
+        dvals_(m, n),
+        didx_(m, n),
         mcache_(n, n + m),
         ycache_(n, n + m),
         yw_(n, n),
@@ -204,6 +223,9 @@ class ActiveSetQp {
         v_(n + m),
         mnorm_(n + m),
         scale_(n + m),
+        thresh_(n + m),
+        viol_(n + m),
+        ay_(n + m),
         cached_(n + m),
         ycached_(n + m),
         state_(n + m),
@@ -211,14 +233,25 @@ class ActiveSetQp {
         queue_(n),
         rstart_(m),
         rend_(m),
+        annz_(m),
+        sparse_(m),
+        base_(m),
+        dnnz_(m),
+        dot_cost_(m),
+        first_row_(n),
         user_state_(n + m),
         cand_(n + m),
         cand_side_(n + m),
         cand_lam_(n + m) {
     h_.setZero();
     l_.setZero();
-    dinv_.setZero();
+    linv_.setZero();
+    inv_diag_.setZero();
     a_.setZero();
+    avals_.setZero();
+    aidx_.setZero();
+    dvals_.setZero();
+    didx_.setZero();
     mcache_.setZero();
     ycache_.setZero();
     yw_.setZero();
@@ -239,6 +272,9 @@ class ActiveSetQp {
     v_.setZero();
     mnorm_.setOnes();
     scale_.setOnes();
+    thresh_.setConstant(settings_.primal_tolerance);
+    viol_.setZero();
+    ay_.setZero();
     cached_.setZero();
     ycached_.setZero();
     state_.setZero();
@@ -246,6 +282,12 @@ class ActiveSetQp {
     queue_.setZero();
     rstart_.setZero();
     rend_.setZero();
+    annz_.setZero();
+    sparse_.setZero();
+    base_.setConstant(-1);
+    dnnz_.setZero();
+    dot_cost_.setZero();
+    first_row_.setConstant(-1);
     user_state_.setZero();
     cand_.setZero();
     cand_side_.setZero();
@@ -409,7 +451,9 @@ class ActiveSetQp {
       regularized_ = true;
       if (detail::cholesky_in_place(l_, settings_.pivot_tolerance * eps_) >= 0) return false;
     }
-    detail::invert_diagonal_blocks(l_, dinv_);
+    inv_diag_ = l_.diagonal().cwiseInverse();
+    linv_valid_ = false;
+    lazy_normals_ = 0;
     return true;
   }
 
@@ -441,8 +485,8 @@ class ActiveSetQp {
   // x₀ = -(L Lᵀ)⁻¹ gq and v₀ = [x₀; A x₀]; false if not finite.
   bool unconstrained_minimizer() noexcept {
     x0_ = -gq_;
-    detail::lower_solve_in_place(l_, dinv_, x0_);
-    detail::lower_transpose_solve_in_place(l_, dinv_, x0_);
+    detail::forward_solve(l_.data(), l_.outerStride(), inv_diag_.data(), x0_.data(), 0, n_);
+    detail::backward_solve(l_.data(), l_.outerStride(), inv_diag_.data(), x0_.data(), n_);
     v0_.head(n_) = x0_;
     row_values(x0_, v0_);
     return v0_.allFinite();
@@ -476,27 +520,54 @@ class ActiveSetQp {
     return info;
   }
 
-  // Unit normal n̂_k = L⁻¹c_k / ‖L⁻¹c_k‖ into column k of the cache, once per H.
+  // Unit normal n̂_k = L⁻¹c_k / ‖L⁻¹c_k‖ into column k of the cache, once per H:
+  // a column of L⁻¹ for a bound, a combination of the row's non-zero columns of
+  // L⁻¹ for a row, once L⁻¹ is formed (see ensure_inverse); substitution before.
   void ensure_normal(int k) noexcept {
     if (cached_(k)) return;
     auto col = mcache_.col(k);
-    double norm;
+    double* c = col.data();
     if (k < n_) {
       col.head(k).setZero();
+      if (linv_valid_) {
+        col.tail(n_ - k) = linv_.col(k).tail(n_ - k);
+      } else {
+        col.tail(n_ - k).setZero();
+        c[k] = 1.0;
+        detail::forward_solve(l_.data(), l_.outerStride(), inv_diag_.data(), c, k, n_);
+        ++lazy_normals_;
+      }
       auto t = col.tail(n_ - k);
-      t.setZero();
-      t(0) = 1.0;
-      detail::lower_solve_in_place(l_, dinv_, col, k);
-      norm = t.norm();
+      const double norm = t.norm();
       t /= norm;
+      mnorm_(k) = norm;
     } else {
-      col = a_.row(k - n_).transpose();
-      detail::lower_solve_in_place(l_, dinv_, col, rstart_(k - n_));
-      norm = col.norm();
+      const int r = k - n_;
+      col.setZero();
+      if (linv_valid_) {
+        detail::lower_columns_combination(linv_.data(), linv_.outerStride(), aidx_.row(r).data(),
+                                          avals_.row(r).data(), annz_(r), c, n_);
+      } else {
+        const int s = rstart_(r);
+        col.segment(s, rend_(r) - s) = a_.row(r).segment(s, rend_(r) - s).transpose();
+        detail::forward_solve(l_.data(), l_.outerStride(), inv_diag_.data(), c, s, n_);
+        ++lazy_normals_;
+      }
+      const double norm = col.norm();
       if (norm > 1e-150) col /= norm;
+      mnorm_(k) = norm;
     }
-    mnorm_(k) = norm;
     cached_(k) = 1;
+  }
+
+  // Forms L⁻¹ (n³/6 multiply-adds) once the substitutions it saves would
+  // cost more: each normal by substitution costs up to n²/2, one from L⁻¹ is a
+  // copy for a bound and nnz(row) short column combinations for a sparse row.
+  // `pending` is the number of normals about to be needed.
+  void ensure_inverse(int pending) noexcept {
+    if (linv_valid_ || 4 * (lazy_normals_ + pending) < n_) return;
+    detail::lower_inverse(l_.data(), l_.outerStride(), inv_diag_.data(), linv_.data(), linv_.outerStride(), n_);
+    linv_valid_ = true;
   }
 
   // y_k = H⁻¹ c_k / ‖m_k‖ = L⁻ᵀ n̂_k, the x-space direction of constraint k's
@@ -506,49 +577,123 @@ class ActiveSetQp {
     if (ycached_(k)) return;
     auto y = ycache_.col(k);
     y = mcache_.col(k);
-    detail::lower_transpose_solve_in_place(l_, dinv_, y);
+    detail::backward_solve(l_.data(), l_.outerStride(), inv_diag_.data(), y.data(), n_);
     ycached_(k) = 1;
+  }
+
+  // a_rᵀ y over the row's non-zeros (packed when sparse, else its profile).
+  double row_dot(int r, const double* y) const noexcept {
+    if (sparse_(r)) {
+      const double* v = avals_.row(r).data();
+      const int* idx = aidx_.row(r).data();
+      const int nnz = annz_(r);
+      double sum = 0.0;
+      for (int t = 0; t < nnz; ++t) sum += v[t] * y[idx[t]];
+      return sum;
+    }
+    const int s = rstart_(r);
+    return detail::dot1(y + s, a_.row(r).data() + s, rend_(r) - s);
   }
 
   // c_kᵀ y for constraint k (a unit vector for a bound).
   template <class V>
   double normal_dot(int k, const V& y) const noexcept {
     if (k < n_) return y(k);
-    const int r = k - n_, s = rstart_(r), len = rend_(r) - s;
-    return a_.row(r).segment(s, len).dot(y.segment(s, len));
+    return row_dot(k - n_, y.data());
   }
 
-  // Per row: largest |coefficient| (tolerance scale) and the first and one
-  // past the last non-zero column. Condensed MPC rows (cumulative sums of the
-  // inputs) are about half zeros, so products with A skip them when the
-  // profile covers less than ¾ of A.
+  // Per row: largest |coefficient| (tolerance scale), the first and one past
+  // the last non-zero column, and the non-zeros packed (values and columns).
+  // Condensed MPC rows (cumulative sums of the inputs) have one non-zero per
+  // input and step, a quarter or less of their profile; such rows use the
+  // packed form in dot products. Moreover each such row is the previous
+  // cumulative sum plus one entry: a row that differs from the last row with
+  // the same first column in at most half its non-zeros keeps that difference
+  // (base_, dvals_, didx_), so that A x costs about one entry per row.
   void scan_rows() noexcept {
     long covered = 0;
+    bool any_sparse = false;
+    first_row_.setConstant(-1);
+    chain_cost_ = m_;
     for (int r = 0; r < m_; ++r) {
-      const auto row = a_.row(r);
-      const double s = row.cwiseAbs().maxCoeff();
-      scale_(n_ + r) = s > 0.0 ? s : 1.0;
+      const double* row = a_.row(r).data();
       int first = 0, last = n_;
-      while (first < n_ && row(first) == 0.0) ++first;
-      while (last > first && row(last - 1) == 0.0) --last;
+      while (first < n_ && row[first] == 0.0) ++first;
+      while (last > first && row[last - 1] == 0.0) --last;
+      double s = 0.0;
+      int nnz = 0;
+      double* vals = avals_.row(r).data();
+      int* idx = aidx_.row(r).data();
+      for (int j = first; j < last; ++j) {
+        const double a = row[j];
+        if (a == 0.0) continue;
+        s = std::max(s, std::abs(a));
+        vals[nnz] = a;
+        idx[nnz] = j;
+        ++nnz;
+      }
+      if (nnz == 0) first = last = 0;
+      scale_(n_ + r) = s > 0.0 ? s : 1.0;
       rstart_(r) = first;
       rend_(r) = last;
+      annz_(r) = nnz;
+      sparse_(r) = 2 * nnz < last - first ? 1 : 0;
+      // rough cost of one dot product with the row (a gathered entry costs
+      // about four contiguous ones)
+      dot_cost_(r) = sparse_(r) ? nnz : (last - first + 3) / 4;
       covered += last - first;
+      any_sparse = any_sparse || sparse_(r);
+      base_(r) = -1;
+      if (nnz == 0) continue;
+      const int p = first_row_(first);
+      first_row_(first) = r;
+      if (p < 0) continue;
+      const double* prow = a_.row(p).data();
+      const int lo = std::min(first, rstart_(p)), hi = std::max(last, rend_(p));
+      double* dv = dvals_.row(r).data();
+      int* di = didx_.row(r).data();
+      int d = 0;
+      for (int j = lo; j < hi && 2 * d <= nnz; ++j) {
+        if (row[j] == prow[j]) continue;
+        dv[d] = row[j] - prow[j];
+        di[d] = j;
+        ++d;
+      }
+      if (2 * d <= nnz) {
+        base_(r) = p;
+        dnnz_(r) = d;
+      }
     }
-    use_profile_ = 4 * covered < 3 * static_cast<long>(m_) * n_;
+    for (int r = 0; r < m_; ++r) chain_cost_ += base_(r) >= 0 ? dnnz_(r) : dot_cost_(r);
+    thresh_.head(n_).setConstant(settings_.primal_tolerance);
+    thresh_.tail(m_) = settings_.primal_tolerance * scale_.tail(m_);
+    dense_rows_ = !any_sparse && 4 * covered >= 3 * static_cast<long>(m_) * n_;
   }
 
-  // v.tail(m) = A x, skipping the rows' leading and trailing zeros.
+  // v.tail(m) = A x, skipping zeros and reusing the base rows' values.
   template <class X, class V>
   void row_values(const X& x, V& v) const noexcept {
     if (m_ == 0) return;
-    if (!use_profile_) {
+    if (dense_rows_) {
       v.tail(m_).noalias() = a_ * x;
       return;
     }
+    const double* xd = x.data();
+    double* out = v.data() + n_;
+    const int* base = base_.data();
+    const int* dnnz = dnnz_.data();
+    const long ldd = dvals_.outerStride(), ldi = didx_.outerStride();
     for (int r = 0; r < m_; ++r) {
-      const int s = rstart_(r), len = rend_(r) - s;
-      v(n_ + r) = len > 0 ? a_.row(r).segment(s, len).dot(x.segment(s, len)) : 0.0;
+      const int p = base[r];
+      if (p < 0) {
+        out[r] = row_dot(r, xd);
+        continue;
+      }
+      const double* dv = dvals_.data() + r * ldd;
+      const int* di = didx_.data() + r * ldi;
+      double sum = out[p];
+      for (int t = 0, d = dnnz[r]; t < d; ++t) sum += dv[t] * xd[di[t]];
+      out[r] = sum;
     }
   }
 
@@ -571,11 +716,23 @@ class ActiveSetQp {
     ensure_ycol(k);
     const auto y = ycache_.col(k);
     // Gram column n̂_jᵀ n̂_k (signed) = side_j · side · c_jᵀ y_k / ‖m_j‖: free for
-    // bounds, one dot product per row
+    // bounds, one dot product per row, or all of A y_k at once through the
+    // base-row recurrence (row_values) when the members' rows cost more
     auto r = gram_.head(q_);
-    for (int j = 0; j < q_; ++j) {
-      const int w = ws_(j);
-      r(j) = side * state_(w) * normal_dot(w, y) / mnorm_(w);
+    long direct = 0;
+    for (int j = 0; j < q_; ++j)
+      if (ws_(j) >= n_) direct += dot_cost_(ws_(j) - n_);
+    if (direct > chain_cost_) {
+      row_values(y, ay_);
+      for (int j = 0; j < q_; ++j) {
+        const int w = ws_(j);
+        r(j) = side * state_(w) * (w < n_ ? y(w) : ay_(w)) / mnorm_(w);
+      }
+    } else {
+      for (int j = 0; j < q_; ++j) {
+        const int w = ws_(j);
+        r(j) = side * state_(w) * normal_dot(w, y) / mnorm_(w);
+      }
     }
     const double pivot = ldl_.prepare_append(r, normal_dot(k, y) / mnorm_(k));
     // n independent members span the space: anything more is dependent
@@ -713,7 +870,14 @@ class ActiveSetQp {
     const int N = n_ + m_;
     int iter = 0;
     QpStatus status = QpStatus::MaxIterations;
+    // Anti-cycling safeguard: cycling needs a run of zero-length dual steps
+    // (degenerate removals); after kStallLimit of them in a row, the entering
+    // and leaving constraints are chosen by smallest index (Bland's rule of the
+    // simplex method) until the multipliers move again.
+    constexpr int kStallLimit = 8;
+    int stalled = 0;
     for (;;) {
+      const bool bland = stalled >= kStallLimit;
       // 1. multipliers λ* of the equality-constrained problem on W
       auto ls = lamstar_.head(q_);
       ldl_.solve_rhs(ls);
@@ -723,7 +887,7 @@ class ActiveSetQp {
       for (int j = 0; j < q_; ++j) {
         if (lamstar_(j) >= -settings_.dual_tolerance || is_equality(ws_(j))) continue;
         const double a = lam_(j) / (lam_(j) - lamstar_(j));
-        if (a < alpha) {
+        if (a < alpha || (bland && a == alpha && block >= 0 && ws_(j) < ws_(block))) {
           alpha = a;
           block = j;
         }
@@ -733,34 +897,57 @@ class ActiveSetQp {
         lam_.head(q_) += alpha * (lamstar_.head(q_) - lam_.head(q_));
         remove_member(block);
         ++iter;
+        stalled = alpha > 0.0 ? 0 : stalled + 1;
         continue;
       }
-      for (int j = 0; j < q_; ++j)
-        lam_(j) = is_equality(ws_(j)) ? lamstar_(j) : std::max(0.0, lamstar_(j));
-      // 3. primal iterate and the most violated constraint (scaled distance)
+      // full step to λ*
+      bool moved = false;
+      for (int j = 0; j < q_; ++j) {
+        const double l = is_equality(ws_(j)) ? lamstar_(j) : std::max(0.0, lamstar_(j));
+        moved = moved || l != lam_(j);
+        lam_(j) = l;
+      }
+      if (moved) stalled = 0;
+      // 3. primal iterate and the most violated constraint (scaled distance):
+      //    first the violated ones (normals of new ones computed together, so
+      //    that L⁻¹ is formed when many are needed), then their scores
       primal_from_multipliers();
+      int violated = 0, missing = 0;
+      // excess over the threshold, vectorised; NaN exactly where v is NaN
+      viol_.array() = (v_.array() - hi_.array()).max(lo_.array() - v_.array()) - thresh_.array();
+      for (int k = 0; k < N; ++k) {
+        const double excess = viol_(k);
+        if (!(excess > 0.0)) {
+          if (std::isnan(excess) && state_(k) == 0) return finish(QpStatus::NumericalFailure, iter);
+          continue;
+        }
+        if (state_(k) != 0) continue;
+        const double up = v_(k) - hi_(k), lo = lo_(k) - v_(k);
+        cand_(violated) = k;
+        cand_side_(violated) = up >= lo ? 1 : -1;
+        cand_lam_(violated) = std::max(up, lo);
+        ++violated;
+        missing += 1 - cached_(k);
+      }
+      if (missing > 0) {
+        ensure_inverse(missing);
+        for (int c = 0; c < violated; ++c) ensure_normal(cand_(c));
+      }
       int add = -1, add_side = 0;
       double best = 0.0;
       bool zero_row_violated = false;
-      for (int k = 0; k < N; ++k) {
-        if (state_(k) != 0) continue;
-        const double v = v_(k);
-        const double up = v - hi_(k), lo = lo_(k) - v;
-        const double viol = std::max(up, lo);
-        if (!(viol > settings_.primal_tolerance * scale_(k))) {
-          if (std::isnan(viol)) return finish(QpStatus::NumericalFailure, iter);
-          continue;
-        }
-        ensure_normal(k);
+      for (int c = 0; c < violated; ++c) {
+        const int k = cand_(c);
         if (!(mnorm_(k) > 1e-150)) {
           zero_row_violated = true;
           continue;
         }
-        const double score = viol / mnorm_(k);
+        const double score = cand_lam_(c) / mnorm_(k);
         if (score > best) {
           best = score;
           add = k;
-          add_side = up >= lo ? 1 : -1;
+          add_side = cand_side_(c);
+          if (bland) break;  // candidates are in ascending order
         }
       }
       if (add < 0) {
@@ -780,7 +967,7 @@ class ActiveSetQp {
         for (int j = 0; j < q_; ++j) {
           if (z(j) <= 0.0 || is_equality(ws_(j))) continue;
           const double tj = lam_(j) / z(j);
-          if (tj < t) {
+          if (tj < t || (bland && tj == t && ws_(j) < ws_(out))) {
             t = tj;
             out = j;
           }
@@ -793,6 +980,7 @@ class ActiveSetQp {
         lam_add += t;
         remove_member(out);
         ++iter;
+        stalled = t > 0.0 ? 0 : stalled + 1;
       }
       if (infeasible) {
         status = QpStatus::Infeasible;
@@ -872,8 +1060,14 @@ class ActiveSetQp {
   int n_, m_;
   QpSettings settings_;
   MatNN h_, l_;
-  detail::QpMatrix<NV, detail::kTriangularBlock> dinv_;  // inverted 16 x 16 diagonal blocks of L
+  MatNN linv_;        // L⁻¹ (lower triangular) when linv_valid_
+  Vector inv_diag_;   // 1 / L_jj
   MatMN a_;
+  MatMN avals_;       // row r: A's non-zeros of row r, packed (annz_(r) of them)
+  detail::QpRowMajorIndexMatrix<NC, NV> aidx_;  // their columns
+  MatMN dvals_;       // row r: a_r - a_base(r), packed (dnnz_(r) entries) ...
+  detail::QpRowMajorIndexMatrix<NC, NV> didx_;  // ... and their columns
+
   MatNT mcache_;  // column k: unit normal n̂_k = L⁻¹c_k/‖L⁻¹c_k‖ (when cached_(k))
   MatNT ycache_;  // column k: y_k = H⁻¹ c_k / ‖L⁻¹c_k‖ = L⁻ᵀ n̂_k (when ycached_(k))
   MatNN yw_;      // columns of ycache_ for the working set, times the member's side
@@ -882,13 +1076,21 @@ class ActiveSetQp {
   RowVector zr_;
   TotalVector lo_, hi_;  // [lb; lbA], [ub; ubA]
   TotalVector v0_, v_, mnorm_, scale_;
+  TotalVector thresh_, viol_, ay_;  // violation thresholds; pricing scratch; A y_k (tail)
   TotalInts cached_, ycached_, state_;
   IndexVector ws_, queue_;
   Eigen::Matrix<int, detail::qp_vector_size(NC), 1> rstart_, rend_;  // non-zero column range per row
-  bool use_profile_ = false;
+  Eigen::Matrix<int, detail::qp_vector_size(NC), 1> annz_, sparse_;  // non-zeros; 1: use the packed form
+  Eigen::Matrix<int, detail::qp_vector_size(NC), 1> base_, dnnz_;    // earlier row r differs from (-1: none)
+  Eigen::Matrix<int, detail::qp_vector_size(NC), 1> dot_cost_;       // cost estimate of a_rᵀy
+  long chain_cost_ = 0;      // cost estimate of all of A y through row_values
+  IndexVector first_row_;    // scan_rows scratch: last row with a given first column
+  bool dense_rows_ = false;  // products with A as one dense matrix-vector product
+  bool linv_valid_ = false;
+  int lazy_normals_ = 0;     // normals computed by substitution since the factorisation
   TotalInts user_state_;
-  TotalInts cand_, cand_side_;
-  TotalVector cand_lam_;
+  TotalInts cand_, cand_side_;  // rebuild candidates; in run(), the violated constraints
+  TotalVector cand_lam_;        // their multipliers; in run(), their violations
   int q_ = 0;
   bool matrices_valid_ = false;
   bool user_set_ = false;

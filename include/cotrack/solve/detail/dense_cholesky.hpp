@@ -44,68 +44,6 @@ int cholesky_in_place(Eigen::MatrixBase<Derived>& a, double min_pivot) noexcept 
 
 namespace cotrack::detail {
 
-/// Panel width of the triangular solves with one right-hand side.
-inline constexpr int kTriangularBlock = 16;
-
-/// Inverts the kTriangularBlock-sized diagonal blocks of lower-triangular L:
-/// dinv.block(j, 0, b, b) = L(j:j+b, j:j+b)⁻¹ (zero above the diagonal) for
-/// j = 0, 16, 32, ... . Costs n·16²/6 multiply-adds; it turns the scalar
-/// substitutions inside the triangular solves into small matrix-vector products.
-template <class M, class D>
-void invert_diagonal_blocks(const Eigen::MatrixBase<M>& l, Eigen::MatrixBase<D>& dinv) noexcept {
-  constexpr int kB = kTriangularBlock;
-  const int n = static_cast<int>(l.rows());
-  for (int j = 0; j < n; j += kB) {
-    const int b = std::min(kB, n - j);
-    dinv.block(j, 0, b, dinv.cols()).setZero();
-    for (int c = 0; c < b; ++c) {  // column c of the inverse: L_b z = e_c
-      for (int r = c; r < b; ++r) {
-        double sum = r == c ? 1.0 : 0.0;
-        for (int k = c; k < r; ++k) sum -= l(j + r, j + k) * dinv(j + k, c);
-        dinv(j + r, c) = sum / l(j + r, j + r);
-      }
-    }
-  }
-}
-
-/// Solves L[s:, s:] x[s:] = x[s:] in place for lower-triangular L with its
-/// inverted diagonal blocks `dinv` (entries of x before s must be zero, as for
-/// L⁻¹ e_s). Per 16-row panel: x_b = L_bb⁻¹ x_b, then one matrix-vector product
-/// updates the rows below.
-template <class M, class D, class V>
-void lower_solve_in_place(const Eigen::MatrixBase<M>& l, const Eigen::MatrixBase<D>& dinv,
-                          Eigen::MatrixBase<V>& x, int s = 0) noexcept {
-  constexpr int kB = kTriangularBlock;
-  const int n = static_cast<int>(l.rows());
-  Eigen::Matrix<double, kB, 1> t;
-  for (int j = (s / kB) * kB; j < n; j += kB) {
-    const int b = std::min(kB, n - j);
-    t.head(b).noalias() = dinv.block(j, 0, b, b) * x.segment(j, b);
-    x.segment(j, b) = t.head(b);
-    if (j + b < n) x.segment(j + b, n - j - b).noalias() -= l.block(j + b, j, n - j - b, b) * t.head(b);
-  }
-}
-
-/// Solves Lᵀ x = x in place (backward substitution with the transpose, panels
-/// as in lower_solve_in_place).
-template <class M, class D, class V>
-void lower_transpose_solve_in_place(const Eigen::MatrixBase<M>& l, const Eigen::MatrixBase<D>& dinv,
-                                    Eigen::MatrixBase<V>& x) noexcept {
-  constexpr int kB = kTriangularBlock;
-  const int n = static_cast<int>(l.rows());
-  Eigen::Matrix<double, kB, 1> t;
-  for (int j = ((n - 1) / kB) * kB; j >= 0; j -= kB) {
-    const int b = std::min(kB, n - j);
-    if (j + b < n) x.segment(j, b).noalias() -= l.block(j + b, j, n - j - b, b).transpose() * x.segment(j + b, n - j - b);
-    t.head(b).noalias() = dinv.block(j, 0, b, b).transpose() * x.segment(j, b);
-    x.segment(j, b) = t.head(b);
-  }
-}
-
-}  // namespace cotrack::detail
-
-namespace cotrack::detail {
-
 /// Solves L X = X in place for lower-triangular L and a block of right-hand
 /// sides; the bulk is matrix-matrix products over 32-column panels.
 template <class M, class X>

@@ -3,6 +3,7 @@
 // constraint normals (columns of N, in the transformed space of the dual
 // active-set solver), updated when a constraint joins or leaves the set.
 
+#include "cotrack/solve/detail/qp_kernels.hpp"
 #include "cotrack/solve/detail/qp_storage.hpp"
 
 #include <Eigen/Core>
@@ -47,7 +48,7 @@ class GramLdl {
   double prepare_append(const Eigen::MatrixBase<R>& r, double gamma) noexcept {
     auto y = work_.head(q_);
     y = r;
-    l_.topLeftCorner(q_, q_).template triangularView<Eigen::UnitLower>().solveInPlace(y);
+    forward_solve(l_.data(), l_.outerStride(), nullptr, y.data(), 0, q_);
     pending_.head(q_) = y.cwiseQuotient(d_.head(q_));
     return gamma - y.dot(pending_.head(q_));
   }
@@ -64,9 +65,10 @@ class GramLdl {
   /// After prepare_append: z = G⁻¹ r, the coefficients with N z = n_new when
   /// n_new lies in the span of the members.
   template <class Z>
-  void pending_direction(Eigen::MatrixBase<Z>& z) const noexcept {
-    z = pending_.head(q_);
-    l_.topLeftCorner(q_, q_).template triangularView<Eigen::UnitLower>().transpose().solveInPlace(z);
+  void pending_direction(Eigen::MatrixBase<Z>& z) noexcept {
+    work_.head(q_) = pending_.head(q_);
+    backward_solve(l_.data(), l_.outerStride(), nullptr, work_.data(), q_);
+    z = work_.head(q_);
   }
 
   /// Sets the right-hand-side entry of member i.
@@ -79,15 +81,24 @@ class GramLdl {
   /// lambda = G⁻¹ b for the stored right-hand side.
   template <class V>
   void solve_rhs(Eigen::MatrixBase<V>& lambda) noexcept {
+    const long ld = l_.outerStride();
     if (y_valid_ < q_) {
+      // forward substitution of the entries f..q-1 only (appends keep the rest)
       const int f = y_valid_, k = q_ - f;
-      y_.segment(f, k) = b_.segment(f, k);
-      if (f > 0) y_.segment(f, k).noalias() -= l_.block(f, 0, k, f) * y_.head(f);
-      l_.block(f, f, k, k).template triangularView<Eigen::UnitLower>().solveInPlace(y_.segment(f, k));
+      double* y = y_.data();
+      for (int i = f; i < q_; ++i) y[i] = b_(i);
+      const double* lf = l_.data() + f;  // row f of column 0
+      int c = 0;
+      for (; c + 4 <= f; c += 4)
+        fused_axpy4(y + f, lf + c * ld, lf + (c + 1) * ld, lf + (c + 2) * ld, lf + (c + 3) * ld, -y[c], -y[c + 1],
+                    -y[c + 2], -y[c + 3], k);
+      for (; c < f; ++c) axpy1(y + f, lf + c * ld, -y[c], k);
+      forward_solve(l_.data() + f * ld + f, ld, nullptr, y + f, 0, k);
       y_valid_ = q_;
     }
-    lambda = y_.head(q_).cwiseQuotient(d_.head(q_));
-    l_.topLeftCorner(q_, q_).template triangularView<Eigen::UnitLower>().transpose().solveInPlace(lambda);
+    work_.head(q_) = y_.head(q_).cwiseQuotient(d_.head(q_));
+    backward_solve(l_.data(), ld, nullptr, work_.data(), q_);
+    lambda = work_.head(q_);
   }
 
   /// Removes member j (0 ≤ j < q). Deleting row and column j of G leaves the
@@ -107,10 +118,7 @@ class GramLdl {
         alpha = d_(c) * alpha / dnew;
         d_(c) = dnew;
         const int len = t - i - 1;
-        if (len > 0) {
-          w.segment(i + 1, len) -= p * l_.col(c).segment(c + 1, len);
-          l_.col(c).segment(c + 1, len) += beta * w.segment(i + 1, len);
-        }
+        if (len > 0) rank_one_step(w.data() + i + 1, l_.col(c).data() + c + 1, p, beta, len);
       }
       // Shift rows j+1..q-1 up by one in the columns before j ...
       for (int c = 0; c < j; ++c) {
@@ -142,6 +150,23 @@ class GramLdl {
   double min_pivot() const noexcept { return q_ > 0 ? d_.head(q_).minCoeff() : 1.0; }
 
  private:
+  // w -= p l, then l += beta w (the updated w), over len entries.
+  static void rank_one_step(double* w, double* l, double p, double beta, int len) noexcept {
+    using namespace Eigen::internal;
+    const QpPacket pp = pset1<QpPacket>(-p), pb = pset1<QpPacket>(beta);
+    int i = 0;
+    for (; i + kQpPacket <= len; i += kQpPacket) {
+      const QpPacket li = ploadu<QpPacket>(l + i);
+      const QpPacket wi = pmadd(li, pp, ploadu<QpPacket>(w + i));
+      pstoreu(w + i, wi);
+      pstoreu(l + i, pmadd(wi, pb, li));
+    }
+    for (; i < len; ++i) {
+      w[i] -= p * l[i];
+      l[i] += beta * w[i];
+    }
+  }
+
   Matrix l_;
   Vector d_, b_, y_, pending_, work_;
   int q_ = 0;

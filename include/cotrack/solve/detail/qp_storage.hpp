@@ -12,15 +12,15 @@ namespace cotrack::detail {
 /// Matrix<double, R, C> when both sizes are known and positive and the object is
 /// at most EIGEN_STACK_ALLOCATION_LIMIT bytes, else a dynamic matrix (zero-size
 /// fixed matrices trip Eigen's static size checks in products).
-template <int R, int C, bool RowMajor = false>
+template <int R, int C, bool RowMajor = false, class Scalar = double>
 struct QpMatrixStorage {
   static constexpr bool kFixed = R > 0 && C > 0 &&
-                                 static_cast<long>(R) * C * static_cast<long>(sizeof(double)) <=
+                                 static_cast<long>(R) * C * static_cast<long>(sizeof(Scalar)) <=
                                      static_cast<long>(EIGEN_STACK_ALLOCATION_LIMIT);
   static constexpr int kRows = kFixed ? R : Eigen::Dynamic, kCols = kFixed ? C : Eigen::Dynamic;
   // Eigen wants column vectors column-major
   static constexpr int kOptions = (RowMajor && kCols != 1) ? Eigen::RowMajor : Eigen::ColMajor;
-  using type = Eigen::Matrix<double, kRows, kCols, kOptions>;
+  using type = Eigen::Matrix<Scalar, kRows, kCols, kOptions>;
 };
 
 template <int R, int C>
@@ -29,6 +29,10 @@ using QpMatrix = typename QpMatrixStorage<R, C>::type;
 /// Row-major variant (rows contiguous), e.g. for the constraint matrix A.
 template <int R, int C>
 using QpRowMajorMatrix = typename QpMatrixStorage<R, C, true>::type;
+
+/// Row-major int matrix, e.g. the column indices of A's packed non-zeros.
+template <int R, int C>
+using QpRowMajorIndexMatrix = typename QpMatrixStorage<R, C, true, int>::type;
 
 /// Compile-time vector length: N, or Dynamic for N = 0 (see above).
 constexpr int qp_vector_size(int n) { return n == 0 ? Eigen::Dynamic : n; }
