@@ -4,6 +4,8 @@
 # without it the examples fall back to RK4 (and say so).
 
 cotrack_add_executable(demo demo.cpp)
+# The README's "simulate your own team" snippet (plain library use, RK4 plant).
+cotrack_add_executable(custom_team custom_team.cpp)
 
 add_library(cotrack_examples_common STATIC
   common/experiment.cpp
@@ -46,4 +48,6 @@ if(COTRACK_BUILD_TESTS)
       COMMAND ${program} ${args} --short --check --out ${CMAKE_CURRENT_BINARY_DIR}/test_out/${name})
     set_tests_properties(example_${name} PROPERTIES TIMEOUT 300 LABELS examples)
   endforeach()
+  add_test(NAME example_custom_team COMMAND custom_team ${CMAKE_CURRENT_BINARY_DIR}/test_out/custom_team)
+  set_tests_properties(example_custom_team PROPERTIES TIMEOUT 300 LABELS examples)
 endif()

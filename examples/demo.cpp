@@ -1,5 +1,6 @@
-// cotrack's main demo until the closed-loop examples land: a quaternion round
-// trip and an automatic-differentiation derivative check, printed.
+// A smoke program that needs no SUNDIALS and compiles in seconds: a quaternion
+// round trip and an automatic-differentiation derivative check, printed. The
+// main demo is scripts/demo.sh (track_moving --agents 2 and plot.py).
 #include <cotrack/cotrack.hpp>
 
 #include <cmath>

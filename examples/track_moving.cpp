@@ -16,8 +16,12 @@
 // thesis's claims checked: the target stays in view (visible_fraction > 0.9,
 // the share of control periods in which at least one agent sees it) and the
 // rotor forces and rates never leave their bounds (max_force_violation_N and
-// max_rate_violation zero, to 1e-9). lost_events counts every time an agent
-// loses sight of the target (in view → out of view), summed over agents.
+// max_rate_violation zero, to 1e-9). These measure the plan's first input as
+// the QP returned it, before TrackingNmpc clips its commands to the bounds
+// (sim/step_record.hpp); the clipped commands are within bounds by
+// construction, so they alone would prove nothing. lost_events counts every
+// time an agent loses sight of the target (in view → out of view), summed
+// over agents.
 //
 // Output: track_moving_<agents>.csv (truth, estimate, per-agent positions,
 // measurements, rotor forces and rates with bounds) and the summary

@@ -6,8 +6,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-cmake --preset default -DCOTRACK_BUILD_TESTS=OFF -DCOTRACK_BUILD_BENCHMARKS=OFF
+# The same configuration as scripts/test.sh (no cache overrides, which would
+# stick and leave test.sh with no tests); only track_moving is built.
+cmake --preset default
 cmake --build --preset default --target track_moving
 ./build/default/examples/track_moving --agents 2 --out out "$@"
 /usr/bin/python3 examples/plot.py out
-echo "demo: CSV and PNG files are in $(pwd)/out/ (start with out/track_moving_2.png)"
+echo "demo: CSV and PNG files are in $(pwd)/out/:"
+ls out/track_moving_*

@@ -11,6 +11,8 @@
 // - a scheduled position step moves the agent by the step at its time;
 // - a constant-velocity filter (richer than the NMPC's model) runs and tracks a
 //   moving target seen from above;
+// - the recorded force and rate violations are those of the plan's u_0 (before
+//   the NMPC clips its commands), and stay at solver tolerance through a blow;
 // - an inconsistent scenario is rejected at construction.
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/target.hpp>
@@ -144,6 +146,41 @@ void constant_velocity_filter() {
   CHECK(last.agent[0].force_violation <= 1e-9 && last.agent[0].rate_violation <= 1e-9);
 }
 
+void violations_are_the_plans() {
+  // StepRecord's force and rate violations measure the plan's u_0 before the
+  // NMPC clips its commands (which are within bounds by construction): recomputed
+  // here from planned_inputs() after every step, through a 2 N s blow. The QP
+  // enforces both bounds, so they stay at solver tolerance.
+  Scenario s = hover_scenario(V3::Zero(), 3.0);
+  s.disturbances.add({.time = 1.0, .agent = 0, .kind = DisturbanceKind::ForceImpulse, .vector = V3(2.0, 0, 0)});
+  NmpcSettings n;
+  n.perception_weight = 5e3;
+  ClosedLoop<Solo, ConstantPosition> loop(solo(), ConstantPosition{.noise_scale = kQ}, ConstantPosition{.noise_scale = kQ},
+                                          s, n);
+  const auto& p = loop.plant().team().agent<0>().params;
+  double worst_mismatch = 0, worst_violation = 0, command_outside = 0;
+  bool moved = false;
+  while (!loop.done()) {
+    const Vec<double, 4> gamma = loop.state().segment<4>(Multirotor<4>::ig);
+    const StepRecord& r = loop.step();
+    const Vec<double, 4> u0 = loop.nmpc().planned_inputs()[0];
+    const Vec<double, 4> f = gamma + loop.control_period() * u0;
+    const double rate = std::max(0.0, std::max((u0 - p.rate_max).maxCoeff(), (p.rate_min - u0).maxCoeff()));
+    const double force = std::max(0.0, std::max((f - p.gamma_max).maxCoeff(), (p.gamma_min - f).maxCoeff()));
+    if (r.nmpc.source != InputSource::Hover)
+      worst_mismatch = std::max({worst_mismatch, std::abs(rate - r.agent[0].rate_violation),
+                                 std::abs(force - r.agent[0].force_violation)});
+    worst_violation = std::max({worst_violation, r.agent[0].rate_violation, r.agent[0].force_violation});
+    const Vec<double, 4> cmd = loop.nmpc().rate_command();
+    command_outside = std::max({command_outside, (cmd - p.rate_max).maxCoeff(), (p.rate_min - cmd).maxCoeff()});
+    moved = moved || r.agent[0].velocity.norm() > 0.5;
+  }
+  CHECK(moved);  // the blow did act (2 N s on 1.39 kg: 1.4 m/s)
+  CHECK(worst_mismatch < 1e-12);
+  CHECK(worst_violation < 1e-6);
+  CHECK(command_outside <= 0);
+}
+
 void rejects_bad_scenarios() {
   Scenario two = hover_scenario(V3::Zero(), 1.0);
   two.agents.push_back(two.agents[0]);
@@ -172,6 +209,7 @@ int main() {
   unseen_target_grows();
   disturbance_at_its_time();
   constant_velocity_filter();
+  violations_are_the_plans();
   rejects_bad_scenarios();
   return cotrack_test::report("sim_closed_loop");
 }

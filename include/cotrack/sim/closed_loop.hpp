@@ -18,8 +18,10 @@
 //      images and fusion in between. With Scenario::saturate_rotor_forces (the
 //      default) the applied rate is the one that reaches the force command
 //      clip(γ + τ u_0, γ_min, γ_max), so the true rotor forces never leave their
-//      bounds, as real motors cannot; StepRecord reports how far the NMPC's own
-//      command γ + τ u_0 and its rate u_0 would have violated them.
+//      bounds, as real motors cannot. StepRecord reports how far the plan's
+//      first input u_0 (what the QP returned, before TrackingNmpc clips its
+//      commands to the bounds) and γ + τ u_0 violate them: the clipped commands
+//      never do, so only the plan shows whether the constraints held.
 // τ is NmpcSettings::control_period (≤ 0: the shooting interval h = T / N).
 //
 // The filter's model (FilterTarget) may be richer than the NMPC's
@@ -125,7 +127,9 @@ class ClosedLoop {
     r.nmpc = nmpc_.step(measured_state(), P0);
     r.planned_trace_P = nmpc_.planned_covariance(1).template topLeftCorner<3, 3>().trace();
     r.planned_trace_P_end = nmpc_.planned_covariance(N).template topLeftCorner<3, 3>().trace();
-    const Input u = applied_rates(r, nmpc_.rate_command());
+    // The plan's u_0 for the violations (the fallbacks' inputs when there is no plan).
+    const Input planned = r.nmpc.source == InputSource::Hover ? nmpc_.rate_command() : nmpc_.planned_inputs()[0];
+    const Input u = applied_rates(r, nmpc_.rate_command(), planned);
 
     const int m = scenario_.camera_samples_per_period;
     const double dt = tau_ / m;
@@ -295,8 +299,9 @@ class ClosedLoop {
   }
 
   /// The rates applied over the period for the NMPC's command `command`
-  /// (saturating or not, file comment), and the command's bound violations.
-  Input applied_rates(StepRecord& r, const Input& command) const {
+  /// (saturating or not, file comment), and the bound violations of the
+  /// unclipped input `planned`.
+  Input applied_rates(StepRecord& r, const Input& command, const Input& planned) const {
     Input u = command;
     TeamT::for_each_agent([&](auto I) {
       using A = typename TeamT::template Agent<I>;
@@ -305,10 +310,12 @@ class ClosedLoop {
       const Vec<double, A::nu> cmd = command.template segment<A::nu>(uo);
       const Vec<double, A::nu> gamma = x_.template segment<A::nu>(TeamT::template x_offset<I> + A::ig);
       const Vec<double, A::nu> target = gamma + tau_ * cmd;
+      const Vec<double, A::nu> plan = planned.template segment<A::nu>(uo);
+      const Vec<double, A::nu> plan_force = gamma + tau_ * plan;
       AgentRecord& a = r.agent[static_cast<std::size_t>(I)];
-      a.rate_violation = std::max(0.0, std::max((cmd - p.rate_max).maxCoeff(), (p.rate_min - cmd).maxCoeff()));
+      a.rate_violation = std::max(0.0, std::max((plan - p.rate_max).maxCoeff(), (p.rate_min - plan).maxCoeff()));
       a.force_violation =
-          std::max(0.0, std::max((target - p.gamma_max).maxCoeff(), (p.gamma_min - target).maxCoeff()));
+          std::max(0.0, std::max((plan_force - p.gamma_max).maxCoeff(), (p.gamma_min - plan_force).maxCoeff()));
       if (scenario_.saturate_rotor_forces) {
         const Vec<double, A::nu> reach = target.cwiseMax(p.gamma_min).cwiseMin(p.gamma_max);
         u.template segment<A::nu>(uo) = ((reach - gamma) / tau_).cwiseMax(p.rate_min).cwiseMin(p.rate_max);

@@ -38,9 +38,11 @@ struct AgentRecord {
   /// Last fused measurement z [m] and tr R [m²] (NaN when none this period).
   Vec3<double> measurement = Vec3<double>::Constant(std::numeric_limits<double>::quiet_NaN());
   double trace_R = std::numeric_limits<double>::quiet_NaN();
-  /// How far the NMPC's command γ + τ u_0 left [γ_min, γ_max], max over rotors [N].
+  /// How far γ + τ u_0, u_0 the plan's first input before the NMPC clips its
+  /// commands, left [γ_min, γ_max], max over rotors [N] (the fallbacks' input
+  /// when the NMPC holds hover). The clipped commands are always within bounds.
   double force_violation = 0;
-  /// How far the NMPC's rate u_0 left [u_min, u_max], max over rotors [N/s].
+  /// How far that u_0 left [u_min, u_max], max over rotors [N/s].
   double rate_violation = 0;
 };
 
