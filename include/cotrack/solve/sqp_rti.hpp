@@ -269,6 +269,7 @@ class TrackingNmpc {
     for (int i = 0; i < settings_.max_obstacles; ++i)
       obstacles_[static_cast<std::size_t>(i)] = i < count ? obstacles[i] : SphereObstacle{};
     num_obstacles_ = count;
+    prepared_ = false;  // the avoidance and distance rows depend on them
     return true;
   }
 
