@@ -450,6 +450,20 @@ void test_reference_files() {
     CHECK(s.set_matrices(h2.H, h2.A.topRows(3)) == QpStatus::InvalidInput);
     CHECK(s.resolve_same_matrices(h2.g, h2.lb, h2.ub, h2.lbA, h2.ubA).status == QpStatus::InvalidInput);
 
+    // a new Hessian alone keeps the rows of the last load that passed its size
+    // checks (h2.A here, not the rejected three rows): same answer as a full solve
+    QpProblem h3 = h2;
+    h3.H *= 1.01;
+    CHECK(s.set_hessian(h3.H) == QpStatus::Solved);
+    const QpInfo fb3 = s.resolve_same_matrices(h3.g, h3.lb, h3.ub, h3.lbA, h3.ubA);
+    check_solution(s, h3, fb3);
+    const QpInfo fi3 = solve(full, h3);
+    CHECK_NEAR(fb3.objective, fi3.objective, 1e-9 * std::abs(fi3.objective));
+    CHECK(s.set_hessian(h3.H.topRows(3)) == QpStatus::InvalidInput);
+    CHECK(s.resolve_same_matrices(h3.g, h3.lb, h3.ub, h3.lbA, h3.ubA).status == QpStatus::InvalidInput);
+    ActiveSetQp<> no_rows_yet(p.num_variables(), p.num_constraints());
+    CHECK(no_rows_yet.set_hessian(h3.H) == QpStatus::InvalidInput);
+
     // the iteration cap returns a finite iterate, flagged
     QpSettings capped;
     capped.max_iterations = 3;

@@ -5,7 +5,9 @@
 //   them apart);
 // - a quadrotor whose reference lies inside a sphere obstacle stops at its surface
 //   plus the margin;
-// - agents that start too close get relaxed rows, never a failed step, and separate;
+// - agents that start too close separate along the recovery ramp (1 m/s after
+//   2 m/s², by default) without a failed step or a capped QP, and overshoot by
+//   centimetres, not metres;
 // - the control step still allocates nothing.
 #include "alloc_counter.hpp"
 
@@ -15,7 +17,9 @@
 #include <cotrack/solve/sqp_rti.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "check.hpp"
 
@@ -28,12 +32,6 @@ using Solo = Team<Quad>;
 namespace {
 
 constexpr int N = 20;
-
-Mat<double, 3, N + 1> static_target(const Vec3<double>& t) {
-  Mat<double, 3, N + 1> m;
-  for (int k = 0; k <= N; ++k) m.col(k) = t;
-  return m;
-}
 
 NmpcSettings settings_with(bool hard, int obstacles = 0) {
   NmpcSettings s;
@@ -57,9 +55,12 @@ struct PairFlight {
   double closest = 1e9;        ///< smallest distance between the agents [m]
   double farthest = 0;         ///< largest distance between the agents [m]
   double final_distance = 0;   ///< at the end [m]
+  double recovered_at = -1;    ///< first time the agents were d_min apart (within 5 mm) [s]
+  double worst_violation = 0;  ///< largest slack the QPs accepted [m]
   bool first_step_relaxed = false;
   int fallbacks = 0;           ///< steps whose input did not come from a new plan
   int unexplained = 0;         ///< fallbacks whose status still said Ok
+  int capped = 0;              ///< QPs that hit their iteration cap
 };
 
 /// Flies the pair for `steps` control periods from `start_separation` apart
@@ -67,7 +68,7 @@ struct PairFlight {
 PairFlight fly_pair(bool hard, int steps, double start_separation) {
   const Quad quad = presets::thesis_quadrotor();
   TrackingNmpc<Pair, ConstantPosition, N> nmpc(Pair(quad, quad), ConstantPosition{}, settings_with(hard));
-  nmpc.set_target_prediction(static_target(Vec3<double>::Zero()));
+  nmpc.set_static_target(Vec3<double>::Zero());
   for (int i = 0; i < 2; ++i) {
     AgentReference r;
     r.position = Vec3<double>(i == 0 ? -0.15 : 0.15, 0, 2);
@@ -83,6 +84,9 @@ PairFlight fly_pair(bool hard, int steps, double start_separation) {
     if (i == 0) flight.first_step_relaxed = r.distance_relaxed;
     flight.fallbacks += r.source != InputSource::Plan;
     flight.unexplained += r.source != InputSource::Plan && r.status == NmpcStatus::Ok;
+    flight.capped += r.status == NmpcStatus::QpIterationLimit;
+    flight.worst_violation = std::max(flight.worst_violation, r.distance_violation);
+    CHECK(r.distance_violation >= 0 && std::isfinite(r.distance_violation));
     for (int a = 0; a < 2; ++a) {
       auto xa = x.segment<17>(17 * a);
       xa = plant.step(Vec<double, 17>(xa), Vec<double, 4>(nmpc.rate_command().segment<4>(4 * a)), nmpc.interval());
@@ -91,6 +95,7 @@ PairFlight fly_pair(bool hard, int steps, double start_separation) {
     flight.final_distance = (x.segment<3>(0) - x.segment<3>(17)).norm();
     flight.closest = std::min(flight.closest, flight.final_distance);
     flight.farthest = std::max(flight.farthest, flight.final_distance);
+    if (flight.recovered_at < 0 && flight.final_distance > 0.995) flight.recovered_at = (i + 1) * nmpc.interval();
   }
   return flight;
 }
@@ -104,29 +109,32 @@ void agents_keep_the_minimum_distance() {
   CHECK(held.closest > 0.995);  // linearised at the plan: a few mm of linearisation error at most
   CHECK(held.final_distance < 1.02);  // and they do go as close as allowed
   CHECK(held.fallbacks == 0);
+  CHECK(held.worst_violation < 1e-6);  // rows that can be met take no slack
 }
 
 void agents_that_start_too_close_separate() {
-  // 0.5 m apart with d_min 1.0 m: the first rows are out of reach of the rate
-  // bounds, so they are relaxed; the agents never come closer and separate.
+  // 0.5 m apart with d_min 1.0 m: the rows ask for the gap to open along the
+  // recovery ramp (it reaches 0.5 m after 0.75 s); the first node's row is out of
+  // reach of the rate bounds and is relaxed. Demanding d_min at once made the QPs
+  // plan bang-bang separations: capped QPs, a fallback, metres of overshoot.
   const PairFlight flight = fly_pair(true, 120, 0.5);
-  // Known weakness, reported rather than hidden: from this far outside the
-  // constraint the QPs hit their iteration cap for several steps, the agents
-  // overshoot by metres before settling, and a step may fall back (with a status
-  // that says so). Slack variables would make the recovery gentler.
-  std::printf("start 0.5 m apart (d_min 1.0 m): first step relaxed %d, farthest %.2f m, after 6 s %.4f m apart, "
-              "%d fallbacks\n",
-              flight.first_step_relaxed, flight.farthest, flight.final_distance, flight.fallbacks);
+  std::printf("start 0.5 m apart (d_min 1.0 m): first step relaxed %d, d_min reached after %.2f s, farthest %.3f m, "
+              "after 6 s %.4f m apart, largest slack %.2g m, %d capped QPs, %d fallbacks\n",
+              flight.first_step_relaxed, flight.recovered_at, flight.farthest, flight.final_distance,
+              flight.worst_violation, flight.capped, flight.fallbacks);
   CHECK(flight.first_step_relaxed);
   CHECK(flight.closest > 0.5 - 1e-6);  // never closer than at the start
-  CHECK(flight.unexplained == 0);
-  CHECK(flight.final_distance > 0.995);
+  CHECK(flight.recovered_at > 0 && flight.recovered_at < 1.0);
+  CHECK(flight.farthest < 1.5);
+  CHECK(flight.capped == 0);
+  CHECK(flight.fallbacks == 0);
+  CHECK(flight.final_distance > 0.995 && flight.final_distance < 1.02);
 }
 
 void obstacle_surface_stops_the_agent() {
   const Quad quad = presets::thesis_quadrotor();
   TrackingNmpc<Solo, ConstantPosition, N> nmpc(Solo(quad), ConstantPosition{}, settings_with(true, 2));
-  nmpc.set_target_prediction(static_target(Vec3<double>::Zero()));
+  nmpc.set_static_target(Vec3<double>::Zero());
   const SphereObstacle obstacles[2] = {{Vec3<double>(1.0, 0, 2), 0.4}, {Vec3<double>(-5, -5, 2), 1.0}};
   CHECK(nmpc.set_obstacles(obstacles, 2));
   AgentReference r;
@@ -160,6 +168,16 @@ void settings_are_validated() {
   CHECK(s.validate() != nullptr);
   s.distance_constraints.agent_distance = 1;
   s.distance_constraints.obstacle_margin = std::numeric_limits<double>::quiet_NaN();
+  CHECK(s.validate() != nullptr);
+  s.distance_constraints.obstacle_margin = 0.3;
+  CHECK(s.validate() == nullptr);
+  s.distance_constraints.violation_weight = 0;
+  CHECK(s.validate() != nullptr);
+  s.distance_constraints.violation_weight = 1e4;
+  s.distance_constraints.recovery_speed = -1;
+  CHECK(s.validate() != nullptr);
+  s.distance_constraints.recovery_speed = 1;
+  s.distance_constraints.recovery_acceleration = std::numeric_limits<double>::infinity();
   CHECK(s.validate() != nullptr);
 }
 

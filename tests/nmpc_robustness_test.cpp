@@ -30,12 +30,6 @@ namespace {
 
 constexpr int N = 20;
 
-Mat<double, 3, N + 1> static_target(const Vec3<double>& t) {
-  Mat<double, 3, N + 1> m;
-  for (int k = 0; k <= N; ++k) m.col(k) = t;
-  return m;
-}
-
 /// Rates and forces of every agent within their bounds (to rounding) and finite.
 template <class Nmpc>
 bool commands_within_bounds(const Nmpc& nmpc) {
@@ -57,7 +51,7 @@ void no_allocation_in_the_control_step() {
   NmpcSettings settings;
   settings.perception_weight = 10;
   TrackingNmpc<Solo, ConstantPosition, N> nmpc(Solo(presets::thesis_quadrotor()), ConstantPosition{}, settings);
-  nmpc.set_target_prediction(static_target(Vec3<double>(0.2, 0.1, 0)));
+  nmpc.set_static_target(Vec3<double>(0.2, 0.1, 0));
   Vec<double, 17> x = presets::thesis_quadrotor().hover_state(Vec3<double>(0.5, 0, 2));
   const Mat3<double> P0 = Mat3<double>::Identity() * 1e-2;
   nmpc.step(x, P0);  // first call initialises the plan
@@ -92,7 +86,7 @@ void hover_holds_without_perception() {
   AgentReference ref;
   ref.position = Vec3<double>(0.3, -0.2, 2.0);
   nmpc.set_reference(0, ref);
-  nmpc.set_target_prediction(static_target(Vec3<double>::Zero()));
+  nmpc.set_static_target(Vec3<double>::Zero());
   Vec<double, 17> x = quad.hover_state(ref.position);
   const Rk4<Quad> plant(quad, 10);
   double worst = 0;
@@ -113,7 +107,7 @@ void random_states_never_leave_the_bounds() {
   settings.perception_weight = 10;
   const Quad quad = presets::thesis_quadrotor();
   TrackingNmpc<Solo, ConstantPosition, N> nmpc(Solo(quad), ConstantPosition{}, settings);
-  nmpc.set_target_prediction(static_target(Vec3<double>::Zero()));
+  nmpc.set_static_target(Vec3<double>::Zero());
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> unit(-1, 1);
   int violations = 0, relaxed = 0, fallbacks = 0;
@@ -162,7 +156,7 @@ void bad_input_is_rejected_and_recovered_from() {
   CHECK(r.source == InputSource::Hover);
   CHECK(commands_within_bounds(nmpc));
 
-  nmpc.set_target_prediction(static_target(Vec3<double>::Zero()));
+  nmpc.set_static_target(Vec3<double>::Zero());
   r = nmpc.step(x, P0);
   CHECK(r.status == NmpcStatus::Ok);
   const auto plan_before = nmpc.planned_inputs();
@@ -186,9 +180,10 @@ void bad_input_is_rejected_and_recovered_from() {
   Mat3<double> asymmetric = P0;
   asymmetric(0, 1) = 1e-3;
   expect_rejected(x, asymmetric, NmpcStatus::InvalidCovariance);
-  Mat<double, 3, N + 1> nan_target = static_target(Vec3<double>::Zero());
+  Mat<double, 3, N + 1> nan_target = Mat<double, 3, N + 1>::Zero();
   nan_target(1, 7) = nan;
   CHECK(nmpc.set_target_prediction(nan_target) == NmpcStatus::InvalidTarget);
+  CHECK(nmpc.set_static_target(Vec3<double>(0, nan, 0)) == NmpcStatus::InvalidTarget);
 
   // Rejected calls left the plan as the shift made it: inputs are the old plan's, shifted.
   for (int k = 0; k + 1 < N; ++k) CHECK(!nmpc.planned_inputs()[k].hasNaN());

@@ -23,13 +23,6 @@ template class cotrack::AgentCondensing<17, 4, 6, 10>;
 
 namespace {
 
-template <int N>
-Mat<double, 3, N + 1> static_target(const Vec3<double>& t) {
-  Mat<double, 3, N + 1> m;
-  for (int k = 0; k <= N; ++k) m.col(k) = t;
-  return m;
-}
-
 /// Reference weights with the horizontal position free, as in section 6.2.1.
 ReferenceWeights free_horizontal() {
   ReferenceWeights w;
@@ -50,7 +43,7 @@ void check_gradient(TeamT team, const typename TrackingNmpc<TeamT, ConstantPosit
   settings.avoidance.agent_distance = 3.0;
   TrackingNmpc<TeamT, ConstantPosition, N> nmpc(team, ConstantPosition{}, settings);
   for (int a = 0; a < TeamT::size; ++a) nmpc.set_weights(a, free_horizontal());
-  nmpc.set_target_prediction(static_target<N>(Vec3<double>(0.3, -0.2, 0)));
+  nmpc.set_static_target(Vec3<double>(0.3, -0.2, 0));
   const Mat3<double> P0 = Vec3<double>(2e-3, 3e-3, 1e-2).asDiagonal();
   nmpc.step(x0, P0);
   const Eigen::VectorXd g = nmpc.condensed_gradient();
@@ -136,7 +129,7 @@ void check_kkt(TeamT team, const typename TrackingNmpc<TeamT, ConstantPosition, 
   settings.perception_weight = 100;
   TrackingNmpc<TeamT, ConstantPosition, 20> nmpc(team, ConstantPosition{}, settings);
   for (int a = 0; a < TeamT::size; ++a) nmpc.set_weights(a, free_horizontal());
-  nmpc.set_target_prediction(static_target<20>(Vec3<double>(0.4, 0.1, 0)));
+  nmpc.set_static_target(Vec3<double>(0.4, 0.1, 0));
   const Mat3<double> P0 = Mat3<double>::Identity() * 5e-3;
   const NmpcResult r = nmpc.step(x0, P0);
   CHECK(r.status == NmpcStatus::Ok);
@@ -167,7 +160,7 @@ void check_perception_pulls_towards_target() {
   AgentReference ref;
   ref.position = Vec3<double>(1.0, 0.5, 2.0);
   nmpc.set_reference(0, ref);
-  nmpc.set_target_prediction(static_target<20>(Vec3<double>::Zero()));
+  nmpc.set_static_target(Vec3<double>::Zero());
   const Vec<double, 17> x0 = presets::thesis_quadrotor().hover_state(Vec3<double>(1.0, 0.5, 2.0));
   const NmpcResult r = nmpc.step(x0, Mat3<double>::Identity() * 2e-3);
   CHECK(r.status == NmpcStatus::Ok);

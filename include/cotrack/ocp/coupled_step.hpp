@@ -24,10 +24,9 @@
 #include <cmath>
 #include <limits>
 
-#include <Eigen/LU>
-
 #include "cotrack/estimate/kalman_bucy.hpp"
 #include "cotrack/integrate/rk4.hpp"
+#include "cotrack/math/fixed_lu.hpp"
 #include "cotrack/ocp/team.hpp"
 
 namespace cotrack {
@@ -150,7 +149,7 @@ struct CovarianceStep {
   using Jacobian = Mat<double, np, np>;
   Vec<double, np> p_next;
   CovarianceRate<Target> rate;   ///< f_P and its Jacobians at p_next (if requested)
-  Eigen::PartialPivLU<Jacobian> lu;  ///< of I - h ∂f/∂X at p_next (if requested)
+  FixedLu<np> lu;  ///< of I - h ∂f/∂X at p_next (if requested)
   bool converged = false;
 
   /// Iterations allowed; from a guess far above the solution the error first
@@ -255,7 +254,7 @@ class CoupledStep {
     // Implicit function theorem at the solution: (I - h ∂f/∂X) dX = dp + h ∂f/∂W dW.
     const auto& lu = cov.lu;
     out.p_next = cov.p_next;
-    out.P_p = lu.solve(Mat<double, np, np>::Identity());
+    out.P_p = lu.inverse();
     const Mat<double, np, 6> dX_dW = lu.solve((h * cov.rate.dW).eval());
     TeamT::for_each_agent([&](auto I) {
       using A = Agent<I>;

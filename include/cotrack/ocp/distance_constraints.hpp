@@ -18,9 +18,26 @@ struct DistanceConstraintSettings {
   bool enabled = false;
   double agent_distance = 0.8;   ///< d_min between two agents' centres [m]
   double obstacle_margin = 0.3;  ///< added to an obstacle's radius [m]
+  /// Exact-penalty weight on the largest violation s ≥ 0 of the linearised rows
+  /// (the QP minimises violation_weight·s + ½·violation_weight·s² with every row
+  /// softened by s). Above the rows' multipliers, s = 0 whenever the rows can be
+  /// met; otherwise the QP separates the agents as fast as the bounds allow.
+  double violation_weight = 1e4;
+  /// Agents found closer than required (to each other or to an obstacle) are
+  /// asked to open the gap gradually, not at once: from rest with
+  /// recovery_acceleration [m/s²] up to recovery_speed [m/s], capped at the
+  /// required distance.
+  double recovery_speed = 1.0;
+  double recovery_acceleration = 2.0;
 
   /// nullptr when valid, else what is wrong.
   const char* validate() const {
+    if (!(violation_weight > 0) || !std::isfinite(violation_weight))
+      return "distance constraint violation_weight must be > 0";
+    if (!(recovery_speed > 0) || !std::isfinite(recovery_speed))
+      return "distance constraint recovery_speed must be > 0";
+    if (!(recovery_acceleration > 0) || !std::isfinite(recovery_acceleration))
+      return "distance constraint recovery_acceleration must be > 0";
     if (!(agent_distance >= 0) || !std::isfinite(agent_distance)) return "distance constraint agent_distance must be >= 0";
     if (!(obstacle_margin >= 0) || !std::isfinite(obstacle_margin))
       return "distance constraint obstacle_margin must be >= 0";

@@ -332,6 +332,21 @@ class ActiveSetQp {
     return QpStatus::Solved;
   }
 
+  /// set_matrices(H, A) with the general rows A of the last set_matrices() or
+  /// solve() that passed its size checks: their copy and structure scan, O(mn)
+  /// and memory-bound, are reused (the NMPC's rotor-force rows never change).
+  /// InvalidInput if no rows were loaded before, or for set_matrices()'s reasons.
+  QpStatus set_hessian(const Eigen::Ref<const Eigen::MatrixXd>& H) noexcept {
+    const QpStatus mats = rows_loaded_ ? load_hessian(H) : QpStatus::InvalidInput;
+    if (mats != QpStatus::Solved) {
+      matrices_valid_ = false;
+      fail(mats);
+      return mats;
+    }
+    rebuild_working_set();
+    return QpStatus::Solved;
+  }
+
   /// Same as solve() for new g and bounds, with H and A declared identical to
   /// the previous solve's: the Cholesky factor, the transformed normals and the
   /// working set's Gram factor are reused, so a warm re-solve costs O(n² + mn)
@@ -426,11 +441,19 @@ class ActiveSetQp {
     matrices_valid_ = false;
     if (H.rows() != n_ || H.cols() != n_ || A.rows() != m_ || (m_ > 0 && A.cols() != n_))
       return QpStatus::InvalidInput;
-    h_ = H;
     a_ = A;
+    scan_rows();
+    rows_loaded_ = true;
+    return load_hessian(H);
+  }
+
+  // H into h_ and its factorisation, with the rows already loaded.
+  QpStatus load_hessian(const Eigen::Ref<const Eigen::MatrixXd>& H) noexcept {
+    matrices_valid_ = false;
+    if (H.rows() != n_ || H.cols() != n_) return QpStatus::InvalidInput;
+    h_ = H;
     // NaN or inf in H stops the factorisation; only then is H scanned for them
     if (!factorize()) return h_.allFinite() ? QpStatus::NumericalFailure : QpStatus::InvalidInput;
-    scan_rows();
     cached_.setZero();
     ycached_.setZero();
     matrices_valid_ = true;
@@ -1093,6 +1116,7 @@ class ActiveSetQp {
   TotalVector cand_lam_;        // their multipliers; in run(), their violations
   int q_ = 0;
   bool matrices_valid_ = false;
+  bool rows_loaded_ = false;  // a_ and its scan are consistent (see set_hessian)
   bool user_set_ = false;
   bool regularized_ = false;
   double eps_ = 0.0;  // regularisation added to H's diagonal (0: none)

@@ -8,12 +8,14 @@
 // so Δx_a,k depends on agent a's inputs only, through Γ_a(k, j) = ∂Δx_a,k/∂Δu_a,j,
 // and Δp_k on everyone's, through Γ_Pa(k, j). Per agent the cost is the
 // block-diagonal Gauss-Newton Hessian Q_a,k = J_aᵀ J_a of its reference
-// residuals, condensed with the backward recursion of Andersson (2013, "A
-// condensing algorithm for nonlinear MPC with a quadratic runtime in horizon
-// length"): W_k = Q_k Γ(k, j) + A_kᵀ W_k+1, H(i, j) = B_iᵀ W_i+1. The terms that
-// couple agents (perception, avoidance) are few residual rows per node and are
-// condensed as rows R_k = L_P Γ_P(k, ·) + Σ_a L_a Γ_a(k, ·), then H += Σ R_kᵀ R_k.
-// Cost per agent is O(N² nx_a² nu_a); coupling adds O(N² rows · n).
+// residuals, condensed through the cost-to-go S_i = Q_i + A_iᵀ S_i+1 A_i (the
+// backward "Riccati-like" condensing of Frison's HPIPM; it replaces the two
+// NX x NX by NX x NU·k products per node of Andersson's 2013 recursion by one
+// NX³ Lyapunov step, half the work at N = 20). The terms that couple agents
+// (perception, avoidance) are few residual rows per node and are condensed as
+// rows R_k = L_P Γ_P(k, ·) + Σ_a L_a Γ_a(k, ·), then H += Σ R_kᵀ R_k.
+// Cost per agent is O(N² nx_a² nu_a) for Γ, O(N nx_a³) for S; coupling adds
+// O(N³ nu² rows) through the staircase of R.
 // The packed blocks Γ(k, 0..k-1) of one node are adjacent in memory, so every
 // recursion runs as one product per node over all earlier inputs at once: large
 // enough (NX x NU·k) for Eigen's GEMM kernels, which beat a loop of small
@@ -73,27 +75,25 @@ class AgentCondensing {
   }
 
   /// Adds this agent's block-diagonal reference Hessian Σ_k Γ(k,i)ᵀ Q_k Γ(k,j) into
-  /// H (both triangles) at input columns j·nu_total + offset, by Andersson's
-  /// backward recursion W_N(j) = Q_N Γ(N, j), H(i, j) = B_iᵀ W_i+1(j),
-  /// W_i(j) = Q_i Γ(i, j) + A_iᵀ W_i+1(j), run for all columns j at once.
+  /// H (both triangles) at input columns j·nu_total + offset. With the cost-to-go
+  /// S_N = Q_N, S_i = Q_i + A_iᵀ S_i+1 A_i, every later node's cost seen from node
+  /// i+1, the block row is H(i, j) = B_iᵀ S_i+1 Γ(i+1, j) for j ≤ i.
   template <class ArrA, class ArrB, class ArrQ, class Hessian>
   void add_hessian(const ArrA& A, const ArrB& B, const ArrQ& Q, int nu_total, int offset, Hessian& H) {
-    Mat<double, NX, NU * N>* W = &w_[0];
-    Mat<double, NX, NU * N>* W_prev = &w_[1];
-    W->noalias() = Q[N] * gamma_row(N);
+    cost_to_go_ = Q[N];
     for (int i = N - 1; i >= 0; --i) {
       const int cols = NU * (i + 1);
-      h_row_.leftCols(cols).noalias() = B[i].transpose() * W->leftCols(cols);
+      b_s_.noalias() = B[i].transpose() * cost_to_go_;
+      h_row_.leftCols(cols).noalias() = b_s_ * gamma_row(i + 1);
       for (int j = 0; j <= i; ++j) {
         const Mat<double, NU, NU> Hij = h_row_.template middleCols<NU>(NU * j);
         H.template block<NU, NU>(i * nu_total + offset, j * nu_total + offset) += Hij;
         if (i != j) H.template block<NU, NU>(j * nu_total + offset, i * nu_total + offset) += Hij.transpose();
       }
       if (i > 0) {
-        std::swap(W, W_prev);
-        auto next = W->leftCols(NU * i);
-        next.noalias() = A[i].transpose() * W_prev->leftCols(NU * i);
-        next.noalias() += Q[i] * gamma_row(i);
+        s_a_.noalias() = cost_to_go_ * A[i];
+        cost_to_go_ = Q[i];
+        cost_to_go_.noalias() += A[i].transpose() * s_a_;
       }
     }
   }
@@ -125,8 +125,10 @@ class AgentCondensing {
 
   std::vector<MatXU> gamma_;
   std::vector<MatPU> gamma_p_;
-  std::array<Mat<double, NX, NU * N>, 2> w_;  // W_i+1 and W_i of add_hessian
-  Mat<double, NU, NU * N> h_row_;            // H(i, 0..i) of add_hessian
+  // Scratch of add_hessian: S_i+1, S_i+1 A_i, B_iᵀ S_i+1 and H(i, 0..i).
+  Mat<double, NX, NX> cost_to_go_, s_a_;
+  Mat<double, NU, NX> b_s_;
+  Mat<double, NU, NU * N> h_row_;
 };
 
 }  // namespace cotrack

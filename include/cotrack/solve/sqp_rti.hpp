@@ -143,9 +143,13 @@ struct NmpcResult {
   /// bounds can give; it was relaxed to the most they can give (e.g. agents that
   /// start too close: the plan then separates them as fast as it can).
   bool distance_relaxed = false;
-  /// True when the QP with the distance rows was infeasible even so (rows that
-  /// are each reachable but not together); it was solved again without them.
+  /// True when the QP with the distance rows was infeasible even so; it was
+  /// solved again without them. The slack (distance_violation) makes the rows
+  /// feasible whenever the rotor-force rows are, so this is a last resort.
   bool distance_dropped = false;
+  /// The largest violation of the linearised distance rows that the QP accepted
+  /// (its slack) [m]; 0 when the rows could be met.
+  double distance_violation = 0;
   NmpcCost cost{};                 ///< at the last linearisation point
   double step_norm = 0;            ///< ‖Δu‖ of the last QP step
   double prepare_us = 0;           ///< time in preparation (shift, linearise, condense) [µs]
@@ -169,7 +173,7 @@ class TrackingNmpc {
   static constexpr int nu = TeamT::nu;      ///< stacked team input
   static constexpr int dim = Target::dim;
   static constexpr int np = Covariance::n;  ///< packed covariance entries
-  static constexpr int num_variables = N * nu;
+  static constexpr int num_variables = N * nu;  ///< Δu; the QP adds one slack with distance constraints
   static constexpr int num_force_rows = N * nu;
   static constexpr int horizon_nodes = N;
   template <int I>
@@ -189,16 +193,18 @@ class TrackingNmpc {
         distance_rows_per_node_(settings.distance_constraints.enabled ? K * (K - 1) / 2 + K * settings.max_obstacles
                                                                       : 0),
         ws_(std::make_unique<Workspace>()),
-        qp_(num_variables, num_force_rows + N * distance_rows_per_node_, settings.qp) {
+        qp_variables_(num_variables + (distance_rows_per_node_ > 0 ? 1 : 0)),
+        qp_(qp_variables_, num_force_rows + N * distance_rows_per_node_, settings.qp) {
     prepare_workspace(*ws_);
     coupling_rows_.setZero((N + 1) * rows_per_node_, num_variables);
+    active_rows_.setZero(rows_per_node_, num_variables);
     obstacles_.assign(static_cast<std::size_t>(settings.max_obstacles), SphereObstacle{});
-    H_.setZero(num_variables, num_variables);
-    g_.setZero(num_variables);
-    A_.setZero(num_force_rows + N * distance_rows_per_node_, num_variables);
+    H_.setZero(qp_variables_, qp_variables_);
+    g_.setZero(qp_variables_);
+    A_.setZero(num_force_rows + N * distance_rows_per_node_, qp_variables_);
     distance_lin_.assign(static_cast<std::size_t>(N * distance_rows_per_node_), DistanceLinearization{});
-    lb_.setZero(num_variables);
-    ub_.setZero(num_variables);
+    lb_.setZero(qp_variables_);
+    ub_.setZero(qp_variables_);
     lbA_.setZero(A_.rows());
     ubA_.setZero(A_.rows());
     du_.setZero(num_variables);
@@ -280,6 +286,11 @@ class TrackingNmpc {
     target_ = positions;
     prepared_ = false;
     return NmpcStatus::Ok;
+  }
+
+  /// A target standing still at `position` (world frame [m]) at every node.
+  NmpcStatus set_static_target(const Vec3<double>& position) noexcept {
+    return set_target_prediction(position.replicate<1, N + 1>());
   }
 
   /// Forget the plan: the next feedback starts from a forward simulation.
@@ -373,7 +384,8 @@ class TrackingNmpc {
         reset();
         return out;
       }
-      du_ = qp_.solution().cwiseMax(lb_).cwiseMin(ub_);
+      du_ = qp_.solution().head(num_variables).cwiseMax(lb_.head(num_variables)).cwiseMin(ub_.head(num_variables));
+      if (qp_variables_ > num_variables) result.distance_violation = std::max(0.0, qp_.solution()(num_variables));
       result.step_norm = du_.norm();
       if (!apply_step(x0, p0)) {
         initialized_ = false;
@@ -420,10 +432,11 @@ class TrackingNmpc {
   /// Settings in force.
   const NmpcSettings& settings() const { return settings_; }
 
-  /// The last condensed QP (for dumping with write_qp_file and replaying). Rows of
-  /// A: N·nu rotor-force rows (node-major), then, with distance constraints on,
-  /// N·(K(K-1)/2 + K·max_obstacles) distance rows (node-major: agent pairs, then
-  /// each agent's obstacles).
+  /// The last condensed QP (for dumping with write_qp_file and replaying). The
+  /// variables are Δu (node-major, then agents), then, with distance constraints
+  /// on, the slack s of the distance rows. Rows of A: N·nu rotor-force rows
+  /// (node-major), then N·(K(K-1)/2 + K·max_obstacles) distance rows (node-major:
+  /// agent pairs, then each agent's obstacles), each softened by s.
   const Eigen::MatrixXd& qp_hessian() const { return H_; }
   const Eigen::VectorXd& qp_gradient() const { return g_; }
   const Eigen::MatrixXd& qp_constraints() const { return A_; }
@@ -458,7 +471,7 @@ class TrackingNmpc {
   /// Gradient of evaluate_cost with respect to the inputs at the current plan,
   /// from the last linearisation with zero initial-state change (the condensed
   /// QP's gradient g). Valid after prepare() or feedback().
-  const Eigen::VectorXd& condensed_gradient() const { return g_; }
+  Eigen::Ref<const Eigen::VectorXd> condensed_gradient() const { return g_.head(num_variables); }
   /// The last QP step Δu (stacked like the QP variables: node-major, then agents).
   const Eigen::VectorXd& last_step() const { return du_; }
 
@@ -689,7 +702,12 @@ class TrackingNmpc {
     const auto t1 = Clock::now();
     condense();
     // Factor the new Hessian now, in the preparation phase; feedback only re-solves.
-    matrices_loaded_ = qp_.set_matrices(H_, A_) == QpStatus::Solved;
+    // Without distance rows A_ holds only the rotor-force rows, which never change
+    // once built, so the QP keeps its copy and scan of them.
+    const bool rows_unchanged = distance_rows_per_node_ == 0 && rows_in_qp_;
+    const QpStatus loaded = rows_unchanged ? qp_.set_hessian(H_) : qp_.set_matrices(H_, A_);
+    matrices_loaded_ = loaded == QpStatus::Solved;
+    rows_in_qp_ = rows_in_qp_ || matrices_loaded_;
     last_condense_us_ = micros(t1);
     if (!H_.allFinite() || !coupling_rows_.allFinite() || !g_finite_inputs()) return NmpcStatus::NumericalFailure;
     prepared_ = true;
@@ -934,7 +952,7 @@ class TrackingNmpc {
     });
     force_rows_built_ = true;
     // Coupling rows R_k = L_P Γ_P(k, ·) + Σ_a L_a Γ_a(k, ·); node 0 has no Δu.
-    coupling_rows_.setZero();
+    // Entries right of node k's first k·nu columns stay zero from construction.
     for (int k = 1; k <= N; ++k) {
       const int row0 = k * rows_per_node_;
       TeamT::for_each_agent([&](auto I) {
@@ -950,9 +968,25 @@ class TrackingNmpc {
               rows_k.template middleCols<A::nu>(A::nu * j);
       });
     }
-    H_.template selfadjointView<Eigen::Lower>().rankUpdate(coupling_rows_.transpose());
+    // Node k's rows depend on the inputs before k only, the first k·nu columns:
+    // a staircase, so per-node updates cost about a third of one dense update.
+    // Avoidance rows are zero while their hinge is inactive (agents far apart,
+    // no obstacle near) and are left out of the update.
+    for (int k = 1; k <= N; ++k) {
+      const int cols = k * nu;
+      const auto node_rows = coupling_rows_.middleRows(k * rows_per_node_, rows_per_node_).leftCols(cols);
+      int active = 0;
+      for (int r = 0; r < rows_per_node_; ++r)
+        if (!node_rows.row(r).isZero(0.0)) active_rows_.row(active++).head(cols) = node_rows.row(r);
+      if (active > 0)
+        H_.topLeftCorner(cols, cols).template selfadjointView<Eigen::Lower>().rankUpdate(
+            active_rows_.topLeftCorner(active, cols).transpose());
+    }
     H_.template triangularView<Eigen::StrictlyUpper>() = H_.transpose();
-    if (distance_rows_per_node_ > 0) distance_rows();
+    if (distance_rows_per_node_ > 0) {
+      H_(num_variables, num_variables) = settings_.distance_constraints.violation_weight;
+      distance_rows();
+    }
   }
 
   template <int I>
@@ -966,6 +1000,7 @@ class TrackingNmpc {
     Workspace& w = *ws_;
     auto rows = A_.bottomRows(N * distance_rows_per_node_);
     rows.setZero();
+    rows.col(num_variables).setOnes();  // every row softened by the one slack s
     for (int k = 1; k <= N; ++k) {
       const int row0 = (k - 1) * distance_rows_per_node_;
       int c = 0;
@@ -999,11 +1034,13 @@ class TrackingNmpc {
   }
 
   /// Lower bounds of the distance rows for the measured x0 (along the zero-input
-  /// prediction z): d_min - d - nᵀ(z_a - z_b). A row that asks more than the rate
-  /// bounds can give is relaxed to half the most they can give (never below 0,
-  /// "no closer than the current prediction"): asking for the most would demand
-  /// bang-bang rates at every early node at once, which the rows of different
-  /// nodes cannot all meet. Returns whether any row was relaxed.
+  /// prediction z): d_req - d - nᵀ(z_a - z_b), with d_req = d_min, or for agents
+  /// already closer the recovery ramp (DistanceConstraintSettings): demanding
+  /// d_min at once from inside makes the QP plan bang-bang separations that
+  /// overshoot by metres. A row that asks more than the rate bounds can give is
+  /// relaxed to half the most they can give (never below 0, "no closer than the
+  /// current prediction"). Whatever remains infeasible goes into the slack.
+  /// Returns whether any row was relaxed.
   bool distance_bounds() {
     Workspace& w = *ws_;
     constexpr double inf = std::numeric_limits<double>::infinity();
@@ -1012,6 +1049,16 @@ class TrackingNmpc {
     auto z_position = [&](auto I, int k) {
       return Vec3<double>(std::get<I>(w.agents).z[k].template segment<3>(Agent<I>::ip));
     };
+    auto measured = [&](auto I) { return Vec3<double>(position<I>(w.x[0]) + z_position(I, 0)); };
+    // What node k may ask: the full distance, or from inside it the current gap
+    // opened from rest with the recovery acceleration up to the recovery speed.
+    const double ramp_time = dc.recovery_speed / dc.recovery_acceleration;
+    auto required = [&](double full, double now, int k) {
+      const double t = k * h_;
+      const double opened = t < ramp_time ? 0.5 * dc.recovery_acceleration * t * t
+                                          : dc.recovery_speed * (t - 0.5 * ramp_time);
+      return now >= full ? full : std::min(full, now + opened);
+    };
     for (int k = 1; k <= N; ++k) {
       const int row0 = (k - 1) * distance_rows_per_node_;
       int c = 0;
@@ -1019,8 +1066,8 @@ class TrackingNmpc {
         TeamT::for_each_agent([&](auto J) {
           if constexpr (J > I) {
             const DistanceLinearization& lin = distance_lin_[static_cast<std::size_t>(row0 + c)];
-            lbA_(first + row0 + c) =
-                dc.agent_distance - lin.distance - lin.normal.dot(z_position(I, k) - z_position(J, k));
+            const double gap = required(dc.agent_distance, (measured(I) - measured(J)).norm(), k);
+            lbA_(first + row0 + c) = gap - lin.distance - lin.normal.dot(z_position(I, k) - z_position(J, k));
             ++c;
           }
         });
@@ -1028,10 +1075,13 @@ class TrackingNmpc {
       TeamT::for_each_agent([&](auto I) {
         for (int o = 0; o < settings_.max_obstacles; ++o, ++c) {
           const DistanceLinearization& lin = distance_lin_[static_cast<std::size_t>(row0 + c)];
-          lbA_(first + row0 + c) =
-              o < num_obstacles_ ? obstacles_[static_cast<std::size_t>(o)].radius + dc.obstacle_margin -
-                                       lin.distance - lin.normal.dot(z_position(I, k))
-                                 : -inf;
+          if (o >= num_obstacles_) {
+            lbA_(first + row0 + c) = -inf;
+            continue;
+          }
+          const SphereObstacle& obstacle = obstacles_[static_cast<std::size_t>(o)];
+          const double gap = required(obstacle.radius + dc.obstacle_margin, (measured(I) - obstacle.center).norm(), k);
+          lbA_(first + row0 + c) = gap - lin.distance - lin.normal.dot(z_position(I, k));
         }
       });
     }
@@ -1039,9 +1089,10 @@ class TrackingNmpc {
     for (int r = first; r < A_.rows(); ++r) {
       ubA_(r) = inf;
       if (!std::isfinite(lbA_(r))) continue;
-      // Range of the row over the box lb ≤ Δu ≤ ub.
-      const auto row = A_.row(r);
-      const double reach_hi = row.cwiseMax(0.0).dot(ub_) + row.cwiseMin(0.0).dot(lb_);
+      // Range of the row over the box lb ≤ Δu ≤ ub (without the slack).
+      const auto row = A_.row(r).head(num_variables);
+      const double reach_hi =
+          row.cwiseMax(0.0).dot(ub_.head(num_variables)) + row.cwiseMin(0.0).dot(lb_.head(num_variables));
       if (lbA_(r) > reach_hi) {
         lbA_(r) = std::max(0.0, 0.5 * reach_hi);
         relaxed = true;
@@ -1089,7 +1140,8 @@ class TrackingNmpc {
     for (int k = 1; k <= N; ++k) {
       const int row0 = k * rows_per_node_;
       update_coupling_residual(k);
-      g_.noalias() += coupling_rows_.middleRows(row0, rows_per_node_).transpose() * coupling_now_;
+      g_.head(k * nu).noalias() +=
+          coupling_rows_.middleRows(row0, rows_per_node_).leftCols(k * nu).transpose() * coupling_now_;
     }
     // Simple bounds on Δu, force rows relaxed to what the rate bounds can reach.
     TeamT::for_each_agent([&](auto I) {
@@ -1128,6 +1180,11 @@ class TrackingNmpc {
         }
       }
     });
+    if (qp_variables_ > num_variables) {  // the distance rows' slack s ≥ 0 at cost ρs + ½ρs²
+      g_(num_variables) = settings_.distance_constraints.violation_weight;
+      lb_(num_variables) = 0;
+      ub_(num_variables) = std::numeric_limits<double>::infinity();
+    }
     return relaxed;
   }
 
@@ -1154,16 +1211,28 @@ class TrackingNmpc {
       auto& a = std::get<I>(w.agents);
       a.dx[0] = a.z[0];
     });
+    // The linearised covariance change too: only as the guess of the implicit
+    // steps in resimulate_covariance, which then need fewer Newton iterations.
+    // A guess that is not positive definite is not taken: Newton-Kleinman
+    // converges to the filter's root only from positive definite guesses.
+    Vec<double, np> dp = w.zp[0];
     for (int k = 0; k < N; ++k) {
+      Vec<double, np> dp_next = w.p_defect[k];
+      dp_next.noalias() += w.P_p[k] * dp;
       TeamT::for_each_agent([&](auto I) {
         using A = Agent<I>;
         constexpr int off = TeamT::template u_offset<I>;
         auto& a = std::get<I>(w.agents);
         const Vec<double, A::nu> du = du_.template segment<A::nu>(k * nu + off);
+        dp_next.noalias() += a.P_x[k] * a.dx[k];
+        dp_next.noalias() += a.P_u[k] * du;
         a.dx[k + 1].noalias() = a.A_x[k] * a.dx[k];
         a.dx[k + 1].noalias() += a.B_u[k] * du;
         a.dx[k + 1] += a.defect[k];
       });
+      dp = dp_next;
+      const Vec<double, np> guess = w.p[k + 1] + dp;
+      if (positive_definite(Covariance::template unpack<double>(guess))) w.p[k + 1] = guess;
     }
     bool ok = true;
     for (int k = 0; k <= N; ++k) {
@@ -1253,12 +1322,14 @@ class TrackingNmpc {
   int rows_per_node_;
   int distance_rows_per_node_;        // hard distance rows per node (0: constraints off)
   std::unique_ptr<Workspace> ws_;
+  int qp_variables_;                  // Δu, plus the distance rows' slack when they are on
   ActiveSetQp<> qp_;
   TargetPrediction target_;
   std::vector<SphereObstacle> obstacles_;
   std::vector<DistanceLinearization> distance_lin_;  // per distance row, at the plan
   int num_obstacles_ = 0;
   Eigen::MatrixXd coupling_rows_;     // condensed: wrt Δu
+  Eigen::MatrixXd active_rows_;       // one node's non-zero coupling rows, gathered for the update of H
   Eigen::VectorXd coupling_now_ = Eigen::VectorXd::Zero(rows_per_node_);
   Eigen::MatrixXd H_, A_;
   Eigen::VectorXd g_, lb_, ub_, lbA_, ubA_, du_;
@@ -1268,6 +1339,7 @@ class TrackingNmpc {
   bool initialized_ = false;
   bool force_rows_built_ = false;
   bool matrices_loaded_ = false;
+  bool rows_in_qp_ = false;  // the QP holds the current A_ (see linearize_and_condense)
   bool prepared_ = false;
   bool pending_shift_ = false;
 };
