@@ -7,3 +7,5 @@ foreach(source IN LISTS COTRACK_BENCH_SOURCES)
   target_link_libraries(bench_${base} PRIVATE benchmark::benchmark_main)
 endforeach()
 cotrack_add_executable(qp_solve qp_solve.cpp)
+# Fixed-step closed loop for callgrind (instruction counts per control step).
+cotrack_add_executable(nmpc_profile nmpc_profile.cpp)

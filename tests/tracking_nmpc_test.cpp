@@ -118,6 +118,22 @@ void check_coupled_step_sensitivities() {
   CHECK_MATRIX_NEAR(b1.P_x, Jp1, 1e-7);
   CHECK_MATRIX_NEAR(b1.P_u, Jpu1, 1e-9);
   CHECK(b0.P_x.norm() > 1e-6);  // the camera information does couple
+
+  // ∂p+/∂z+ for agent 1's end pose z+ = (p, q), which condensing uses: difference
+  // the implicit covariance step alone in that pose.
+  auto covariance_in_pose = [&](const Vec<double, 7>& z1) {
+    const Mat3<double> W =
+        camera_information(team.cameras[0], b0.x_next.segment<3>(0), b0.x_next.segment<4>(3), t1).W +
+        camera_information(team.cameras[1], z1.head<3>(), z1.tail<4>(), t1).W;
+    CovarianceStep<ConstantVelocity> cov;
+    cov.solve(kb, p, W, h, nullptr, false);
+    return cov.p_next;
+  };
+  Vec<double, 7> z1;
+  z1 << b1.x_next.segment<3>(0), b1.x_next.segment<4>(3);
+  const Mat<double, 21, 7> Jpz1 = numeric_jacobian<21, 7>(covariance_in_pose, z1, 1e-6);
+  CHECK_MATRIX_NEAR(b1.P_z, Jpz1, 1e-7);
+  CHECK(b1.P_z.norm() > 1e-6);
 }
 
 /// Repeated SQP iterations from a fixed state converge to a KKT point: the

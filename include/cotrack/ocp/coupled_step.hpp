@@ -201,6 +201,7 @@ struct AgentStepBlocks {
   Mat<double, A::nx, A::nu> B_u;   ///< ∂x_a+/∂u_a
   Mat<double, NP, A::nx> P_x;      ///< ∂p+/∂x_a
   Mat<double, NP, A::nu> P_u;      ///< ∂p+/∂u_a
+  Mat<double, NP, 7> P_z;          ///< ∂p+/∂z_a+, z_a+ = (p, q) at the interval's end: P_x = P_z ∂z_a+/∂x_a
   InformationJacobian end_information;  ///< this agent's W and dW/dz at the interval's end
 };
 
@@ -259,11 +260,11 @@ class CoupledStep {
     TeamT::for_each_agent([&](auto I) {
       using A = Agent<I>;
       auto& b = std::get<I>(out.agents);
-      const Mat<double, np, 7> dX_dz = dX_dW.lazyProduct(b.end_information.dW_dz);
-      b.P_x.noalias() = dX_dz.template leftCols<3>().lazyProduct(b.A_x.template middleRows<3>(A::ip));
-      b.P_x.noalias() += dX_dz.template rightCols<4>().lazyProduct(b.A_x.template middleRows<4>(A::iq));
-      b.P_u.noalias() = dX_dz.template leftCols<3>().lazyProduct(b.B_u.template middleRows<3>(A::ip));
-      b.P_u.noalias() += dX_dz.template rightCols<4>().lazyProduct(b.B_u.template middleRows<4>(A::iq));
+      b.P_z.noalias() = dX_dW.lazyProduct(b.end_information.dW_dz);
+      b.P_x.noalias() = b.P_z.template leftCols<3>().lazyProduct(b.A_x.template middleRows<3>(A::ip));
+      b.P_x.noalias() += b.P_z.template rightCols<4>().lazyProduct(b.A_x.template middleRows<4>(A::iq));
+      b.P_u.noalias() = b.P_z.template leftCols<3>().lazyProduct(b.B_u.template middleRows<3>(A::ip));
+      b.P_u.noalias() += b.P_z.template rightCols<4>().lazyProduct(b.B_u.template middleRows<4>(A::iq));
     });
   }
 };

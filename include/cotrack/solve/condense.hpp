@@ -58,16 +58,20 @@ class AgentCondensing {
 
   /// Forward recursions Γ(j+1, j) = B_j, Γ(k+1, j) = A_k Γ(k, j) and
   /// Γ_P(j+1, j) = B_P,j, Γ_P(k+1, j) = A_PP,k Γ_P(k, j) + A_P,k Γ(k, j),
-  /// one product per node over all earlier inputs j at once.
-  template <class ArrA, class ArrB, class ArrAP, class ArrBP, class ArrAPP>
-  void sensitivities(const ArrA& A, const ArrB& B, const ArrAP& A_P, const ArrBP& B_P, const ArrAPP& A_PP) {
+  /// one product per node over all earlier inputs j at once. The covariance sees
+  /// the agent only through its pose z = (p, q) at the interval's end (rows IP and
+  /// IQ of the state), A_P,k = P_z,k ∂z_k+1/∂x_k, so A_P,k Γ(k, j) = P_z,k Γ(k+1, j)
+  /// restricted to the pose rows: 7 instead of NX columns.
+  template <int IP, int IQ, class ArrA, class ArrB, class ArrPZ, class ArrBP, class ArrAPP>
+  void sensitivities(const ArrA& A, const ArrB& B, const ArrPZ& P_z, const ArrBP& B_P, const ArrAPP& A_PP) {
     for (int k = 0; k < N; ++k) {
       if (k > 0) {
-        const auto G = gamma_row(k);
-        row_of_gamma(k + 1, k).noalias() = A[k] * G;
+        auto G_next = row_of_gamma(k + 1, k);
+        G_next.noalias() = A[k] * gamma_row(k);
         auto GP_next = row_of_gamma_p(k + 1, k);
         GP_next.noalias() = A_PP[k] * gamma_p_row(k);
-        GP_next.noalias() += A_P[k] * G;
+        GP_next.noalias() += P_z[k].template leftCols<3>() * G_next.template middleRows<3>(IP);
+        GP_next.noalias() += P_z[k].template rightCols<4>() * G_next.template middleRows<4>(IQ);
       }
       gamma_[lower_block_index(k + 1, k)] = B[k];
       gamma_p_[lower_block_index(k + 1, k)] = B_P[k];
@@ -75,7 +79,8 @@ class AgentCondensing {
   }
 
   /// Adds this agent's block-diagonal reference Hessian Σ_k Γ(k,i)ᵀ Q_k Γ(k,j) into
-  /// H (both triangles) at input columns j·nu_total + offset. With the cost-to-go
+  /// the lower triangle of H (the caller mirrors it once all terms are in) at input
+  /// columns j·nu_total + offset. With the cost-to-go
   /// S_N = Q_N, S_i = Q_i + A_iᵀ S_i+1 A_i, every later node's cost seen from node
   /// i+1, the block row is H(i, j) = B_iᵀ S_i+1 Γ(i+1, j) for j ≤ i.
   template <class ArrA, class ArrB, class ArrQ, class Hessian>
@@ -85,11 +90,8 @@ class AgentCondensing {
       const int cols = NU * (i + 1);
       b_s_.noalias() = B[i].transpose() * cost_to_go_;
       h_row_.leftCols(cols).noalias() = b_s_ * gamma_row(i + 1);
-      for (int j = 0; j <= i; ++j) {
-        const Mat<double, NU, NU> Hij = h_row_.template middleCols<NU>(NU * j);
-        H.template block<NU, NU>(i * nu_total + offset, j * nu_total + offset) += Hij;
-        if (i != j) H.template block<NU, NU>(j * nu_total + offset, i * nu_total + offset) += Hij.transpose();
-      }
+      for (int j = 0; j <= i; ++j)
+        H.template block<NU, NU>(i * nu_total + offset, j * nu_total + offset) += h_row_.template middleCols<NU>(NU * j);
       if (i > 0) {
         s_a_.noalias() = cost_to_go_ * A[i];
         cost_to_go_ = Q[i];

@@ -499,6 +499,7 @@ class TrackingNmpc {
     std::array<Mat<double, ax, au>, N> B_u;
     std::array<Mat<double, np, ax>, N> P_x;
     std::array<Mat<double, np, au>, N> P_u;
+    std::array<Mat<double, np, 7>, N> P_z;
     std::array<Vec<double, ax>, N> defect;
     std::array<Mat<double, ax, ax>, N + 1> Q;      // J_refᵀ J_ref
     std::array<Vec<double, ax>, N + 1> q;          // J_refᵀ r_ref
@@ -510,10 +511,12 @@ class TrackingNmpc {
     Vec<double, 18> sqrt_weights;
     double sqrt_input_weight = 0;
     Vec<double, au> hover, gamma_min, gamma_max, rate_min, rate_max;
-    Eigen::Matrix<double, Eigen::Dynamic, ax> coupling_x;  // coupling rows' Jacobian wrt this agent's state
+    // Coupling rows' Jacobian wrt this agent's pose z = (p, q), columns [p | q]:
+    // perception and avoidance see an agent only through its pose.
+    Eigen::Matrix<double, Eigen::Dynamic, 7> coupling_z;
     Eigen::Matrix<double, Eigen::Dynamic, au * N> coupling_rows;  // one node's rows wrt this agent's Δu
     AgentCondensing<ax, au, np, N> condensing;
-    AgentWork() : coupling_x(0, ax) {}
+    AgentWork() : coupling_z(0, 7) {}
   };
 
   template <int... I>
@@ -542,7 +545,7 @@ class TrackingNmpc {
     w.coupling_p.setZero(rows, np);
     TeamT::for_each_agent([&](auto I) {
       auto& a = std::get<I>(w.agents);
-      a.coupling_x.setZero(rows, Agent<I>::nx);
+      a.coupling_z.setZero(rows, 7);
       a.coupling_rows.setZero(rows_per_node_, Agent<I>::nu * N);
       if (&w != ws_.get()) {
         const auto& live = std::get<I>(ws_->agents);
@@ -691,6 +694,7 @@ class TrackingNmpc {
         a.B_u[k] = b.B_u;
         a.P_x[k] = b.P_x;
         a.P_u[k] = b.P_u;
+        a.P_z[k] = b.P_z;
         a.defect[k] = b.x_next - w.x[k + 1].template segment<A::nx>(TeamT::template x_offset<I>);
       });
       if (w.step.status != CovarianceStepStatus::Converged) return NmpcStatus::NumericalFailure;
@@ -709,7 +713,9 @@ class TrackingNmpc {
     matrices_loaded_ = loaded == QpStatus::Solved;
     rows_in_qp_ = rows_in_qp_ || matrices_loaded_;
     last_condense_us_ = micros(t1);
-    if (!H_.allFinite() || !coupling_rows_.allFinite() || !g_finite_inputs()) return NmpcStatus::NumericalFailure;
+    // A non-finite coupling row reaches H through the rank update, and a sum is
+    // non-finite if any term is: one pass instead of Eigen's allFinite (x - x == 0).
+    if (!std::isfinite(H_.sum()) || !g_finite_inputs()) return NmpcStatus::NumericalFailure;
     prepared_ = true;
     return NmpcStatus::Ok;
   }
@@ -741,38 +747,50 @@ class TrackingNmpc {
   /// Gauss-Newton pieces of agent I's reference residual at node k:
   /// r = √w ⊙ [p - p_r; log(q ⊗ q_r*); v - v_r; ω - ω_r; v̇ - a_r; ω̇ - α_r],
   /// Q = JᵀJ, q = Jᵀr, with v̇, ω̇ and their Jacobians from the model's f, ∂f/∂x.
+  /// J is the weighted identity on p, v and ω, 3 x 4 on q, and dense only in the
+  /// six acceleration rows, so Q is built by blocks (a third of a dense JᵀJ).
   template <int I>
   static void reference_residual(Workspace& w, int k, const Linearization<Agent<I>::nx, Agent<I>::nu>& lin) {
     using A = Agent<I>;
     constexpr int ax = A::nx;
     auto& a = std::get<I>(w.agents);
     const AgentReference& ref = a.reference[k];
+    const Vec<double, 18>& sw = a.sqrt_weights;
     const Vec<double, ax> xa = w.x[k].template segment<ax>(TeamT::template x_offset<I>);
     Vec<double, 18> r;
-    Mat<double, 18, ax> J = Mat<double, 18, ax>::Zero();
     r.template segment<3>(0) = xa.template segment<3>(A::ip) - ref.position;
-    J.template block<3, 3>(0, A::ip).setIdentity();
     // Attitude: rotation vector of q ⊗ q_r*, differentiated by forward AD in q.
     using D4 = Dual<double, 4>;
     Vec4<D4> qd;
     for (int i = 0; i < 4; ++i) qd(i) = D4::variable(xa(A::iq + i), i);
     const Vec3<D4> e = quat_log<D4>(quat_multiply<D4>(qd, quat_conjugate<double>(ref.attitude).template cast<D4>()));
+    Mat<double, 3, 4> J_q;
     for (int i = 0; i < 3; ++i) {
       r(3 + i) = e(i).a;
-      J.template block<1, 4>(3 + i, A::iq) = e(i).d.transpose();
+      J_q.row(i) = sw(3 + i) * e(i).d.transpose();
     }
     r.template segment<3>(6) = xa.template segment<3>(A::iv) - ref.velocity;
-    J.template block<3, 3>(6, A::iv).setIdentity();
     r.template segment<3>(9) = xa.template segment<3>(A::iw) - ref.angular_velocity;
-    J.template block<3, 3>(9, A::iw).setIdentity();
     r.template segment<3>(12) = lin.f.template segment<3>(A::iv) - ref.acceleration;
-    J.template middleRows<3>(12) = lin.A.template middleRows<3>(A::iv);
     r.template segment<3>(15) = lin.f.template segment<3>(A::iw) - ref.angular_acceleration;
-    J.template middleRows<3>(15) = lin.A.template middleRows<3>(A::iw);
-    r.array() *= a.sqrt_weights.array();
-    J.array().colwise() *= a.sqrt_weights.array();
-    a.Q[k].noalias() = J.transpose().lazyProduct(J);
-    a.q[k].noalias() = J.transpose() * r;
+    r.array() *= sw.array();
+    Mat<double, 6, ax> J_acc;
+    J_acc.template topRows<3>() = sw.template segment<3>(12).asDiagonal() * lin.A.template middleRows<3>(A::iv);
+    J_acc.template bottomRows<3>() = sw.template segment<3>(15).asDiagonal() * lin.A.template middleRows<3>(A::iw);
+
+    auto& Q = a.Q[k];
+    auto& q = a.q[k];
+    Q.noalias() = J_acc.transpose().lazyProduct(J_acc);
+    q.noalias() = J_acc.transpose() * r.template tail<6>();
+    Q.template block<4, 4>(A::iq, A::iq).noalias() += J_q.transpose() * J_q;
+    q.template segment<4>(A::iq).noalias() += J_q.transpose() * r.template segment<3>(3);
+    const auto add_identity_block = [&](int index, int row) {
+      Q.diagonal().template segment<3>(index) += sw.template segment<3>(row).array().square().matrix();
+      q.template segment<3>(index) += sw.template segment<3>(row).cwiseProduct(r.template segment<3>(row));
+    };
+    add_identity_block(A::ip, 0);
+    add_identity_block(A::iv, 6);
+    add_identity_block(A::iw, 9);
     w.reference_cost[k][I] = r.squaredNorm();
   }
 
@@ -781,7 +799,7 @@ class TrackingNmpc {
   void coupling_residuals(Workspace& w) const {
     w.coupling_r.setZero();
     w.coupling_p.setZero();
-    std::apply([](auto&... a) { (a.coupling_x.setZero(), ...); }, w.agents);
+    std::apply([](auto&... a) { (a.coupling_z.setZero(), ...); }, w.agents);
     const double sw = std::sqrt(settings_.perception_weight);
     for (int k = 0; k <= N; ++k) {
       const int row0 = k * rows_per_node_;
@@ -823,11 +841,8 @@ class TrackingNmpc {
             const D s = guarded_sqrt(R(i, i), settings_.variance_guard);
             w.coupling_r(row0 + i) = sw * s.a;
             TeamT::for_each_agent([&](auto I) {
-              using A = Agent<I>;
               auto& a = std::get<I>(w.agents);
-              const Mat<double, 1, 7> dz = sw * s.d.transpose() * a.info[k].dW_dz;
-              a.coupling_x.block(row0 + i, A::ip, 1, 3) = dz.template leftCols<3>();
-              a.coupling_x.block(row0 + i, A::iq, 1, 4) = dz.template rightCols<4>();
+              a.coupling_z.row(row0 + i).noalias() = sw * s.d.transpose() * a.info[k].dW_dz;
             });
           }
           break;
@@ -848,8 +863,8 @@ class TrackingNmpc {
           Vec3<double> grad;
           const double hinge = hinge_distance(position(I), position(J), settings_.avoidance.agent_distance, &grad);
           w.coupling_r(row) = sw * hinge;
-          std::get<I>(w.agents).coupling_x.block(row, Agent<I>::ip, 1, 3) = sw * grad.transpose();
-          std::get<J>(w.agents).coupling_x.block(row, Agent<J>::ip, 1, 3) = -sw * grad.transpose();
+          std::get<I>(w.agents).coupling_z.template block<1, 3>(row, 0) = sw * grad.transpose();
+          std::get<J>(w.agents).coupling_z.template block<1, 3>(row, 0) = -sw * grad.transpose();
           ++row;
         }
       });
@@ -862,7 +877,7 @@ class TrackingNmpc {
                                                                  obs.radius + settings_.avoidance.obstacle_margin, &grad)
                                                 : 0.0;
         w.coupling_r(row) = sw * hinge;
-        std::get<I>(w.agents).coupling_x.block(row, Agent<I>::ip, 1, 3) = sw * grad.transpose();
+        std::get<I>(w.agents).coupling_z.template block<1, 3>(row, 0) = sw * grad.transpose();
         ++row;
       }
     });
@@ -936,7 +951,7 @@ class TrackingNmpc {
       constexpr int au = A::nu;
       constexpr int off = TeamT::template u_offset<I>;
       auto& a = std::get<I>(w.agents);
-      a.condensing.sensitivities(a.A_x, a.B_u, a.P_x, a.P_u, w.P_p);
+      a.condensing.template sensitivities<A::ip, A::iq>(a.A_x, a.B_u, a.P_z, a.P_u, w.P_p);
       a.condensing.add_hessian(a.A_x, a.B_u, a.Q, nu, off, H_);
       const double wu = a.sqrt_input_weight * a.sqrt_input_weight;
       for (int j = 0; j < N; ++j)
@@ -962,7 +977,13 @@ class TrackingNmpc {
         // One product over all inputs j < k, then scattered into the team's columns.
         auto rows_k = a.coupling_rows.leftCols(A::nu * k);
         rows_k.noalias() = w.coupling_p.middleRows(row0, rows_per_node_) * a.condensing.gamma_p_row(k);
-        rows_k.noalias() += a.coupling_x.middleRows(row0, rows_per_node_) * a.condensing.gamma_row(k);
+        // The pose columns only: position rows for avoidance, attitude too for TraceR.
+        const auto Jz = a.coupling_z.middleRows(row0, rows_per_node_);
+        const auto G = a.condensing.gamma_row(k);
+        if (settings_.avoidance.weight > 0 || settings_.perception == PerceptionObjective::TraceR)
+          rows_k.noalias() += Jz.template leftCols<3>() * G.template middleRows<3>(A::ip);
+        if (settings_.perception == PerceptionObjective::TraceR)
+          rows_k.noalias() += Jz.template rightCols<4>() * G.template middleRows<4>(A::iq);
         for (int j = 0; j < k; ++j)
           coupling_rows_.middleRows(row0, rows_per_node_).template middleCols<A::nu>(j * nu + off) =
               rows_k.template middleCols<A::nu>(A::nu * j);
@@ -1197,7 +1218,10 @@ class TrackingNmpc {
     c.noalias() += w.coupling_p.middleRows(row0, rows_per_node_) * w.zp[k];
     TeamT::for_each_agent([&](auto I) {
       auto& a = std::get<I>(w.agents);
-      c.noalias() += a.coupling_x.middleRows(row0, rows_per_node_) * a.z[k];
+      using A = Agent<I>;
+      const auto Jz = a.coupling_z.middleRows(row0, rows_per_node_);
+      c.noalias() += Jz.template leftCols<3>() * a.z[k].template segment<3>(A::ip);
+      c.noalias() += Jz.template rightCols<4>() * a.z[k].template segment<4>(A::iq);
     });
   }
 
