@@ -62,12 +62,20 @@ class AgentCondensing {
   /// the agent only through its pose z = (p, q) at the interval's end (rows IP and
   /// IQ of the state), A_P,k = P_z,k ∂z_k+1/∂x_k, so A_P,k Γ(k, j) = P_z,k Γ(k+1, j)
   /// restricted to the pose rows: 7 instead of NX columns.
-  template <int IP, int IQ, class ArrA, class ArrB, class ArrPZ, class ArrBP, class ArrAPP>
+  /// The rotor forces γ (rows IG) obey γ̇ = u exactly (TrackingAgent), so A_k's γ
+  /// rows are [0 I 0] and Γ(k+1, j) keeps Γ(k, j)'s γ rows: when they are the last
+  /// rows, only the others are multiplied.
+  template <int IP, int IQ, int IG, class ArrA, class ArrB, class ArrPZ, class ArrBP, class ArrAPP>
   void sensitivities(const ArrA& A, const ArrB& B, const ArrPZ& P_z, const ArrBP& B_P, const ArrAPP& A_PP) {
     for (int k = 0; k < N; ++k) {
       if (k > 0) {
         auto G_next = row_of_gamma(k + 1, k);
-        G_next.noalias() = A[k] * gamma_row(k);
+        if constexpr (IG + NU == NX) {
+          G_next.template topRows<NX - NU>().noalias() = A[k].template topRows<NX - NU>() * gamma_row(k);
+          G_next.template bottomRows<NU>() = gamma_row(k).template bottomRows<NU>();
+        } else {
+          G_next.noalias() = A[k] * gamma_row(k);
+        }
         auto GP_next = row_of_gamma_p(k + 1, k);
         GP_next.noalias() = A_PP[k] * gamma_p_row(k);
         GP_next.noalias() += P_z[k].template leftCols<3>() * G_next.template middleRows<3>(IP);

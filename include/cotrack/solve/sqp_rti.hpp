@@ -951,7 +951,7 @@ class TrackingNmpc {
       constexpr int au = A::nu;
       constexpr int off = TeamT::template u_offset<I>;
       auto& a = std::get<I>(w.agents);
-      a.condensing.template sensitivities<A::ip, A::iq>(a.A_x, a.B_u, a.P_z, a.P_u, w.P_p);
+      a.condensing.template sensitivities<A::ip, A::iq, A::ig>(a.A_x, a.B_u, a.P_z, a.P_u, w.P_p);
       a.condensing.add_hessian(a.A_x, a.B_u, a.Q, nu, off, H_);
       const double wu = a.sqrt_input_weight * a.sqrt_input_weight;
       for (int j = 0; j < N; ++j)
