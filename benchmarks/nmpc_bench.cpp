@@ -4,66 +4,29 @@
 // iterations, and the p99 of the per-call wall time.
 #include <benchmark/benchmark.h>
 
-#include <cotrack/model/presets.hpp>
-#include <cotrack/model/target.hpp>
-#include <cotrack/solve/sqp_rti.hpp>
-
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <vector>
+
+#include "rti_closed_loop.hpp"
 
 namespace {
 using namespace cotrack;
 using Quad = Multirotor<4>;
 
-template <class TeamT, std::size_t... I>
-TeamT thesis_quadrotors(std::index_sequence<I...>) {
-  return TeamT(((void)I, presets::thesis_quadrotor())...);
-}
-
 template <class TeamT, class Target, int N, bool HardDistances = false>
 void BM_RtiStep(benchmark::State& state) {
-  TeamT team = thesis_quadrotors<TeamT>(std::make_index_sequence<TeamT::size>{});
-  std::array<Vec3<double>, TeamT::size> positions;
-  for (int i = 0; i < TeamT::size; ++i) {
-    const double angle = 2 * 3.14159265358979 * i / TeamT::size;
-    positions[i] = Vec3<double>(1.2 * std::cos(angle), 1.2 * std::sin(angle), 2.0);
-  }
-  NmpcSettings settings;
-  settings.perception_weight = 10;
-  settings.avoidance.weight = TeamT::size > 1 ? 1.0 : 0.0;
-  settings.distance_constraints.enabled = HardDistances;  // agents start 2.4 m apart, d_min 0.8 m
-  TrackingNmpc<TeamT, Target, N> nmpc(team, Target{}, settings);
-  ReferenceWeights weights;
-  weights.position = Vec3<double>(0, 0, 1);
-  for (int i = 0; i < TeamT::size; ++i) {
-    AgentReference ref;
-    ref.position = positions[i];
-    nmpc.set_reference(i, ref);
-    nmpc.set_weights(i, weights);
-  }
-  Mat<double, 3, N + 1> target;
-  for (int k = 0; k <= N; ++k) target.col(k) = Vec3<double>(0.01 * k, 0, 0);
-  nmpc.set_target_prediction(target);
-  auto x = team.hover_state(positions);
-  const Mat<double, Target::dim, Target::dim> P0 = Mat<double, Target::dim, Target::dim>::Identity() * 1e-2;
-  for (int i = 0; i < 20; ++i) {  // settle into the closed loop before timing
-    nmpc.step(x, P0);
-    x = nmpc.planned_states()[1];
-  }
+  bench::RtiClosedLoop<TeamT, Target, N, HardDistances> loop;
   std::vector<double> wall;
   wall.reserve(1 << 20);
   double linearize = 0, condense = 0, qp = 0, iterations = 0;
   long calls = 0;
-  int disturbance = 0;
   for (auto _ : state) {
-    x = nmpc.planned_states()[1];
-    x(0) += 1e-3 * ((++disturbance % 7) - 3);  // keep the QP honest: the plan is never exact
+    loop.advance();
     const auto t0 = std::chrono::steady_clock::now();
-    const NmpcResult r = nmpc.step(x, P0);
+    const NmpcResult r = loop.step();
     wall.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-    benchmark::DoNotOptimize(nmpc.rate_command().data());
+    benchmark::DoNotOptimize(loop.nmpc().rate_command().data());
     linearize += r.linearize_us;
     condense += r.condense_us;
     qp += r.qp_us;

@@ -6,70 +6,27 @@
 // the time per step and a checksum of the commands, so two builds can be
 // compared step for step. Cases: 1, 2 or 4 quadrotors (constant-position target,
 // N = 20), and "2d" for two with hard distance constraints.
-#include <cotrack/model/presets.hpp>
-#include <cotrack/model/target.hpp>
-#include <cotrack/solve/sqp_rti.hpp>
-
-#include <array>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
-#include <utility>
+
+#include "rti_closed_loop.hpp"
 
 namespace {
 using namespace cotrack;
-using Quad = Multirotor<4>;
 
-template <class TeamT, std::size_t... I>
-TeamT thesis_quadrotors(std::index_sequence<I...>) {
-  return TeamT(((void)I, presets::thesis_quadrotor())...);
-}
-
-/// The set-up of bench_nmpc's BM_RtiStep: agents on a 1.2 m circle at 2 m height,
-/// perception weight 10, avoidance on for teams, a slowly moving target.
 template <int K, bool HardDistances = false>
 int run(int steps) {
-  using TeamT = HomogeneousTeam<Quad, K>;
-  constexpr int N = 20;
-  TeamT team = thesis_quadrotors<TeamT>(std::make_index_sequence<K>{});
-  std::array<Vec3<double>, K> positions;
-  for (int i = 0; i < K; ++i) {
-    const double angle = 2 * 3.14159265358979 * i / K;
-    positions[i] = Vec3<double>(1.2 * std::cos(angle), 1.2 * std::sin(angle), 2.0);
-  }
-  NmpcSettings settings;
-  settings.perception_weight = 10;
-  settings.avoidance.weight = K > 1 ? 1.0 : 0.0;
-  settings.distance_constraints.enabled = HardDistances;
-  TrackingNmpc<TeamT, ConstantPosition, N> nmpc(team, ConstantPosition{}, settings);
-  ReferenceWeights weights;
-  weights.position = Vec3<double>(0, 0, 1);
-  for (int i = 0; i < K; ++i) {
-    AgentReference ref;
-    ref.position = positions[i];
-    nmpc.set_reference(i, ref);
-    nmpc.set_weights(i, weights);
-  }
-  Mat<double, 3, N + 1> target;
-  for (int k = 0; k <= N; ++k) target.col(k) = Vec3<double>(0.01 * k, 0, 0);
-  nmpc.set_target_prediction(target);
-  auto x = team.hover_state(positions);
-  const Mat<double, 3, 3> P0 = Mat<double, 3, 3>::Identity() * 1e-2;
-  for (int i = 0; i < 20; ++i) {
-    nmpc.step(x, P0);
-    x = nmpc.planned_states()[1];
-  }
+  bench::RtiClosedLoop<HomogeneousTeam<Multirotor<4>, K>, ConstantPosition, 20, HardDistances> loop;
   double checksum = 0;
-  int disturbance = 0, failures = 0;
+  int failures = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < steps; ++i) {
-    x = nmpc.planned_states()[1];
-    x(0) += 1e-3 * ((++disturbance % 7) - 3);
-    const NmpcResult r = nmpc.step(x, P0);
+    loop.advance();
+    const NmpcResult r = loop.step();
     failures += r.status != NmpcStatus::Ok;
-    checksum += nmpc.rate_command().sum() + r.cost.total();
+    checksum += loop.nmpc().rate_command().sum() + r.cost.total();
   }
   const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   std::printf("%d quadrotor(s)%s: %d steps, %.1f us/step, %d not Ok, checksum %.12e\n", K,
