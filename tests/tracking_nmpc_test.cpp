@@ -1,13 +1,16 @@
 // Specification of TrackingNmpc's optimisation (solve/sqp_rti.hpp,
 // solve/condense.hpp, ocp/coupled_step.hpp): the condensed QP's gradient is the
 // gradient of the nonlinear objective (central finite differences of
-// evaluate_cost), the coupled RK4 block sensitivities are the derivatives of the
+// evaluate_cost), its Hessian is the objective's where the residuals vanish
+// (second differences), the coupled RK4 block sensitivities are the derivatives of the
 // coupled map, repeated SQP iterations reach a KKT point, and the perception term
 // moves a quadrotor the way the thesis reports (section 6.2.1).
 #include <cotrack/math/jacobian.hpp>
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/target.hpp>
 #include <cotrack/solve/sqp_rti.hpp>
+
+#include <random>
 
 #include "check.hpp"
 
@@ -136,6 +139,51 @@ void check_coupled_step_sensitivities() {
   CHECK(b1.P_z.norm() > 1e-6);
 }
 
+/// Where every residual vanishes (hover at the reference, perception off, zero
+/// input rates) the Gauss-Newton Hessian is the exact one: the QP's H equals
+/// ½ ∇² of the nonlinear objective, checked by central second differences of
+/// evaluate_cost along random input directions, dᵀHd = ½ (J(hd) - 2J(0) + J(-hd)) / h².
+/// This checks the condensed reference and input terms (the cost-to-go and Γ)
+/// independently of how they are assembled.
+void check_hessian_at_hover() {
+  NmpcSettings settings;
+  settings.perception = PerceptionObjective::None;
+  const Quad quad = presets::thesis_quadrotor();
+  TrackingNmpc<Solo, ConstantPosition, 20> nmpc(Solo(quad), ConstantPosition{}, settings);
+  AgentReference ref;
+  ref.position = Vec3<double>(0.5, -0.3, 2.0);
+  nmpc.set_reference(0, ref);
+  nmpc.set_static_target(Vec3<double>::Zero());
+  const Vec<double, 17> x0 = quad.hover_state(ref.position);
+  const Mat3<double> P0 = Mat3<double>::Identity() * 1e-2;
+  CHECK(nmpc.step(x0, P0).status == NmpcStatus::Ok);
+  const Eigen::MatrixXd& H = nmpc.qp_hessian();
+
+  std::array<Vec<double, 4>, 20> zero;
+  for (auto& u : zero) u.setZero();
+  const double J0 = nmpc.evaluate_cost(x0, P0, zero).total();
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  const double h = 1e-3;
+  double worst = 0;
+  for (int trial = 0; trial < 30; ++trial) {
+    Eigen::VectorXd d(80);
+    for (int i = 0; i < 80; ++i) d(i) = normal(rng);
+    auto plus = zero, minus = zero;
+    for (int k = 0; k < 20; ++k) {
+      plus[k] = h * d.segment<4>(4 * k);
+      minus[k] = -h * d.segment<4>(4 * k);
+    }
+    const double second = (nmpc.evaluate_cost(x0, P0, plus).total() - 2 * J0 +
+                           nmpc.evaluate_cost(x0, P0, minus).total()) / (h * h);
+    const double model = d.dot(H * d);
+    worst = std::max(worst, std::abs(0.5 * second - model) / model);
+  }
+  std::printf("Hessian at hover: J(0) = %.2e, worst relative error of d'Hd over 30 directions %.2e\n", J0, worst);
+  CHECK(J0 < 1e-20);
+  CHECK(worst < 1e-5);
+}
+
 /// Repeated SQP iterations from a fixed state converge to a KKT point: the
 /// final step vanishes, so the QP's stationarity g + Aᵀλ + μ = -H Δu → 0.
 template <class TeamT>
@@ -210,6 +258,7 @@ int main() {
   x2.segment<3>(17 + 7) = Vec3<double>(-0.1, 0.2, 0.0);
   check_gradient<Duo, 10>(duo, x2, PerceptionObjective::TraceP, 2e-4);
 
+  check_hessian_at_hover();
   check_kkt<Solo>(Solo(quad), x1);
   check_kkt<Duo>(duo, x2);
   check_perception_pulls_towards_target();

@@ -136,36 +136,36 @@ class Rk4 {
   // ∂(·)/∂[x; u], nx x (nx + nu).
   using Sensitivity = Mat<double, nx, nx + nu>;
 
-  // One RK4 step of size h; `J` receives ∂x⁺/∂[x; u].
+  // One RK4 step of size h; `J` receives ∂x⁺/∂[x; u]. The stage derivatives
+  // alternate between two buffers and are accumulated straight into J with the
+  // RK4 weights, so no stage is copied.
   State substep_with_sensitivity(const State& x, const Input& u, double h, Sensitivity& J) const {
-    Sensitivity D_prev, D, sum;
+    Sensitivity D[2];
     State k_sum;
 
-    // Stage i at x + c h k_{i-1}: D_i = [A_i B_i] + c h A_i D_{i-1}.
-    auto stage = [&](const State& xs, double ch, bool first, double weight) {
+    // Stage i at x + c h k_{i-1}: D_i = [A_i B_i] + c h A_i D_{i-1}; J += w h/6 D_i.
+    auto stage = [&](int i, const State& xs, double ch, double weight) {
       const Linearization<nx, nu> lin = linearize(xs, u);
-      D.template leftCols<nx>() = lin.A;
-      D.template rightCols<nu>() = lin.B;
-      if (!first) {
-        if constexpr (StructuredJacobian<M>) model.add_jacobian_product(lin.A, ch, D_prev, D);
-        else D.noalias() += (ch * lin.A) * D_prev;
-      }
-      if (first) {
-        sum = D;
-        k_sum = lin.f;
-      } else {
-        sum += weight * D;
+      Sensitivity& Di = D[i % 2];
+      Di.template leftCols<nx>() = lin.A;
+      Di.template rightCols<nu>() = lin.B;
+      if (i > 0) {
+        const Sensitivity& D_prev = D[(i + 1) % 2];
+        if constexpr (StructuredJacobian<M>) model.add_jacobian_product(lin.A, ch, D_prev, Di);
+        else Di.noalias() += (ch * lin.A) * D_prev;
+        J += (weight * h / 6.0) * Di;
         k_sum += weight * lin.f;
+      } else {
+        J = (h / 6.0) * Di;
+        k_sum = lin.f;
       }
-      D_prev = D;
       return lin.f;
     };
-    const State k1 = stage(x, 0.0, true, 1.0);
-    const State k2 = stage(x + (0.5 * h) * k1, 0.5 * h, false, 2.0);
-    const State k3 = stage(x + (0.5 * h) * k2, 0.5 * h, false, 2.0);
-    stage(x + h * k3, h, false, 1.0);
+    const State k1 = stage(0, x, 0.0, 1.0);
+    const State k2 = stage(1, x + (0.5 * h) * k1, 0.5 * h, 2.0);
+    const State k3 = stage(2, x + (0.5 * h) * k2, 0.5 * h, 2.0);
+    stage(3, x + h * k3, h, 1.0);
 
-    J = (h / 6.0) * sum;
     J.template leftCols<nx>().diagonal().array() += 1.0;
     return x + (h / 6.0) * k_sum;
   }

@@ -91,7 +91,10 @@ class AgentCondensing {
   /// columns j·nu_total + offset. With the cost-to-go
   /// S_N = Q_N, S_i = Q_i + A_iᵀ S_i+1 A_i, every later node's cost seen from node
   /// i+1, the block row is H(i, j) = B_iᵀ S_i+1 Γ(i+1, j) for j ≤ i.
-  template <class ArrA, class ArrB, class ArrQ, class Hessian>
+  /// When the rotor forces γ (rows IG) are the last rows, A = [Ā C; 0 I] and the
+  /// Lyapunov step is done by blocks, its lower-left block by symmetry: about
+  /// 30 % fewer operations than two dense NX³ products.
+  template <int IG, class ArrA, class ArrB, class ArrQ, class Hessian>
   void add_hessian(const ArrA& A, const ArrB& B, const ArrQ& Q, int nu_total, int offset, Hessian& H) {
     cost_to_go_ = Q[N];
     for (int i = N - 1; i >= 0; --i) {
@@ -100,11 +103,7 @@ class AgentCondensing {
       h_row_.leftCols(cols).noalias() = b_s_ * gamma_row(i + 1);
       for (int j = 0; j <= i; ++j)
         H.template block<NU, NU>(i * nu_total + offset, j * nu_total + offset) += h_row_.template middleCols<NU>(NU * j);
-      if (i > 0) {
-        s_a_.noalias() = cost_to_go_ * A[i];
-        cost_to_go_ = Q[i];
-        cost_to_go_.noalias() += A[i].transpose() * s_a_;
-      }
+      if (i > 0) lyapunov_step<IG>(A[i], Q[i]);
     }
   }
 
@@ -125,6 +124,32 @@ class AgentCondensing {
   }
 
  private:
+  // S ← Q + Aᵀ S A for the cost-to-go S (cost_to_go_).
+  template <int IG>
+  void lyapunov_step(const Mat<double, NX, NX>& A, const Mat<double, NX, NX>& Q) {
+    if constexpr (IG + NU == NX) {
+      constexpr int M = NX - NU;  // rows and columns other than γ
+      const auto A_bar = A.template topLeftCorner<M, M>();
+      const auto C = A.template topRightCorner<M, NU>();
+      // S A = [S₁ Ā, S₁ C + S₂] with S = [S₁ S₂] split after column M.
+      s_a_.template leftCols<M>().noalias() = cost_to_go_.template leftCols<M>() * A_bar;
+      s_a_.template rightCols<NU>() = cost_to_go_.template rightCols<NU>();
+      s_a_.template rightCols<NU>().noalias() += cost_to_go_.template leftCols<M>() * C;
+      // Aᵀ (S A) = [Āᵀ T; Cᵀ T + U] with S A = [T; U] split after row M.
+      cost_to_go_.template topRows<M>() = Q.template topRows<M>();
+      cost_to_go_.template topRows<M>().noalias() += A_bar.transpose() * s_a_.template topRows<M>();
+      cost_to_go_.template bottomRightCorner<NU, NU>() =
+          Q.template bottomRightCorner<NU, NU>() + s_a_.template bottomRightCorner<NU, NU>();
+      cost_to_go_.template bottomRightCorner<NU, NU>().noalias() +=
+          C.transpose() * s_a_.template topRightCorner<M, NU>();
+      cost_to_go_.template bottomLeftCorner<NU, M>() = cost_to_go_.template topRightCorner<M, NU>().transpose();
+    } else {
+      s_a_.noalias() = cost_to_go_ * A;
+      cost_to_go_ = Q;
+      cost_to_go_.noalias() += A.transpose() * s_a_;
+    }
+  }
+
   // Γ(k, 0..k-1) as one NX x NU·k matrix: the packed blocks of a node are adjacent.
   Eigen::Map<Mat<double, NX, Eigen::Dynamic>> row_of_gamma(int k, int count = -1) {
     return {gamma_[lower_block_index(k, 0)].data(), NX, NU * (count < 0 ? k : count)};

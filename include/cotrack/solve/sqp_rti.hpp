@@ -197,7 +197,7 @@ class TrackingNmpc {
         qp_(qp_variables_, num_force_rows + N * distance_rows_per_node_, settings.qp) {
     prepare_workspace(*ws_);
     coupling_rows_.setZero((N + 1) * rows_per_node_, num_variables);
-    active_rows_.setZero(rows_per_node_, num_variables);
+    active_rows_.setZero(kRankUpdateNodes * rows_per_node_, num_variables);
     obstacles_.assign(static_cast<std::size_t>(settings.max_obstacles), SphereObstacle{});
     H_.setZero(qp_variables_, qp_variables_);
     g_.setZero(qp_variables_);
@@ -952,7 +952,7 @@ class TrackingNmpc {
       constexpr int off = TeamT::template u_offset<I>;
       auto& a = std::get<I>(w.agents);
       a.condensing.template sensitivities<A::ip, A::iq, A::ig>(a.A_x, a.B_u, a.P_z, a.P_u, w.P_p);
-      a.condensing.add_hessian(a.A_x, a.B_u, a.Q, nu, off, H_);
+      a.condensing.template add_hessian<A::ig>(a.A_x, a.B_u, a.Q, nu, off, H_);
       const double wu = a.sqrt_input_weight * a.sqrt_input_weight;
       for (int j = 0; j < N; ++j)
         for (int r = 0; r < au; ++r) H_(j * nu + off + r, j * nu + off + r) += wu;
@@ -990,18 +990,23 @@ class TrackingNmpc {
       });
     }
     // Node k's rows depend on the inputs before k only, the first k·nu columns:
-    // a staircase, so per-node updates cost about a third of one dense update.
-    // Avoidance rows are zero while their hinge is inactive (agents far apart,
-    // no obstacle near) and are left out of the update.
+    // a staircase. The rows of kRankUpdateNodes consecutive nodes share one update
+    // over the last one's columns (the others' rows are zero there): a few thick
+    // updates run nearer GEMM speed than one thin update per node, at the price
+    // of some multiplications by zero. Avoidance rows are zero while their hinge
+    // is inactive (agents far apart, no obstacle near) and are left out.
+    int active = 0;
     for (int k = 1; k <= N; ++k) {
-      const int cols = k * nu;
+      const int group_end = std::min(N, (k + kRankUpdateNodes - 1) / kRankUpdateNodes * kRankUpdateNodes);
+      const int cols = group_end * nu;
       const auto node_rows = coupling_rows_.middleRows(k * rows_per_node_, rows_per_node_).leftCols(cols);
-      int active = 0;
       for (int r = 0; r < rows_per_node_; ++r)
-        if (!node_rows.row(r).isZero(0.0)) active_rows_.row(active++).head(cols) = node_rows.row(r);
-      if (active > 0)
+        if (!node_rows.row(r).head(k * nu).isZero(0.0)) active_rows_.row(active++).head(cols) = node_rows.row(r);
+      if (k == group_end && active > 0) {
         H_.topLeftCorner(cols, cols).template selfadjointView<Eigen::Lower>().rankUpdate(
             active_rows_.topLeftCorner(active, cols).transpose());
+        active = 0;
+      }
     }
     H_.template triangularView<Eigen::StrictlyUpper>() = H_.transpose();
     if (distance_rows_per_node_ > 0) {
@@ -1353,7 +1358,11 @@ class TrackingNmpc {
   std::vector<DistanceLinearization> distance_lin_;  // per distance row, at the plan
   int num_obstacles_ = 0;
   Eigen::MatrixXd coupling_rows_;     // condensed: wrt Δu
-  Eigen::MatrixXd active_rows_;       // one node's non-zero coupling rows, gathered for the update of H
+  Eigen::MatrixXd active_rows_;       // a group of nodes' non-zero coupling rows, gathered for the update of H
+  // Nodes per rank update of H (see condense()). Of 1, 5 and 20, five was the
+  // fastest at N = 20 for one and for four agents (-O3 -march=native); per node
+  // was 3 % slower, and all at once 50 % slower for four agents.
+  static constexpr int kRankUpdateNodes = 5;
   Eigen::VectorXd coupling_now_ = Eigen::VectorXd::Zero(rows_per_node_);
   Eigen::MatrixXd H_, A_;
   Eigen::VectorXd g_, lb_, ub_, lbA_, ubA_, du_;
