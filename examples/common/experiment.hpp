@@ -3,8 +3,8 @@
 // experiment (which team, cameras, scenario, NMPC settings, filter and plant)
 // and run(), which simulates it and calls an observer every control period.
 //
-// Why a facade: each TrackingNmpc<Team, Target, N> instantiation costs one to
-// two minutes of compilation. The four teams the examples use are instantiated
+// Why a facade: each team's NMPC and closed loop cost minutes of compilation
+// (README, Build time). The four teams the examples use are instantiated
 // once each, in experiment_<team>.cpp of the cotrack_examples_common library,
 // instead of once per example program.
 
