@@ -1359,9 +1359,10 @@ class TrackingNmpc {
   int num_obstacles_ = 0;
   Eigen::MatrixXd coupling_rows_;     // condensed: wrt Δu
   Eigen::MatrixXd active_rows_;       // a group of nodes' non-zero coupling rows, gathered for the update of H
-  // Nodes per rank update of H (see condense()). Of 1, 5 and 20, five was the
-  // fastest at N = 20 for one and for four agents (-O3 -march=native); per node
-  // was 3 % slower, and all at once 50 % slower for four agents.
+  // Nodes per rank update of H (see condense()), measured at N = 20 with
+  // -O3 -march=native: per node was 3 % slower than five for one and for four
+  // agents; twenty tied with five for one agent and was 50 % slower for four;
+  // four tied with five, ten was 4 % slower for four agents.
   static constexpr int kRankUpdateNodes = 5;
   Eigen::VectorXd coupling_now_ = Eigen::VectorXd::Zero(rows_per_node_);
   Eigen::MatrixXd H_, A_;
