@@ -2,8 +2,10 @@
 // (CovarianceStep in ocp/coupled_step.hpp): X - p - h f_P(X, W) = 0.
 // - ConstantPosition (A_c = 0, H = I) takes the closed form: its residual is at
 //   rounding level and X is positive definite, for covariances from 1e-6 to 1 m²,
-//   no camera, one camera (rank-one W) or several, and steps from 1 ms to 0.5 s;
-//   with no camera X = p + h Q_c exactly.
+//   no camera, one camera (information weak along its line of sight) or several,
+//   and steps from 1 ms to 0.5 s;
+//   with no camera X = p + h Q_c exactly; a covariance that is not positive
+//   definite or an indefinite W is left to Newton's method.
 // - The derivatives it leaves for the implicit function theorem match central
 //   differences of the solution in p and in W.
 // - A drifting 3-D target (A_c ≠ 0) and ConstantVelocity go through Newton's
@@ -106,6 +108,9 @@ void closed_form_solves_the_step() {
   // C = p + h Q_c not positive definite: no closed form.
   Vec<double, 6> X = Vec<double, 6>::Zero();
   CHECK(!CovarianceStep<ConstantPosition>::closed_form(kb, -p, random_information(1), 1e-3, X));
+  CHECK(X.isZero(0.0));
+  // Nor an indefinite W (no real root), which no camera produces.
+  CHECK(!CovarianceStep<ConstantPosition>::closed_form(kb, p, (-random_information(1)).eval(), 0.5, X));
   CHECK(X.isZero(0.0));
 }
 

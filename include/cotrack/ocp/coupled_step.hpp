@@ -20,7 +20,6 @@
 // and its derivatives follow from the implicit function theorem. It is first
 // order in h during slow transients; the agents keep fourth-order RK4.
 
-#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -220,8 +219,8 @@ struct CovarianceStep {
     }
   }
 
-  /// The closed form of the file comment into X, if A_c = 0 and H = I and
-  /// C = p + h Q_c is positive definite; else false and X unchanged.
+  /// The closed form above into X, if A_c = 0 and H = I, C = p + h Q_c is
+  /// positive definite and W is not indefinite; else false and X unchanged.
   static bool closed_form(const KalmanBucy<Target>& kb, const Vec<double, np>& p, const Mat3<double>& W, double h,
                           Vec<double, np>& X) {
     using KB = KalmanBucy<Target>;
@@ -246,7 +245,11 @@ struct CovarianceStep {
     Mat3<double> RV;
     RV.noalias() = R * e.vectors;
     Vec3<double> z;
-    for (int i = 0; i < 3; ++i) z(i) = 2.0 / (1.0 + std::sqrt(std::max(0.0, 1.0 + 4.0 * h * e.values(i))));
+    for (int i = 0; i < 3; ++i) {
+      const double discriminant = 1.0 + 4.0 * h * e.values(i);  // < 0 only for an indefinite W
+      if (!(discriminant >= 0)) return false;
+      z(i) = 2.0 / (1.0 + std::sqrt(discriminant));
+    }
     const Mat3<double> P_next = RV * z.asDiagonal() * RV.transpose();
     if (!P_next.allFinite()) return false;
     X = KB::template pack<double>(P_next);
