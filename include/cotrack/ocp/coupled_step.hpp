@@ -157,8 +157,9 @@ CovarianceRate<Target> covariance_rate(const KalmanBucy<Target>& kb, const Vec<d
 /// when p is positive definite and W ⪰ 0. Once a step is below 1e-2 of ‖X‖ the
 /// iteration keeps its Jacobian (a chord iteration, each step gaining about two
 /// digits for the price of f_P alone) and refreshes it only if the steps stop
-/// shrinking fast. In the NMPC's benchmark loop this needs 1.9 instead of 2.8
-/// Jacobians per solve (threshold 1e-3) for the same 3.9 iterations.
+/// shrinking fast. With a constant-velocity target in the NMPC's benchmark loop
+/// the re-simulation's solves take 1.2 Jacobians and 4.1 iterations each, against
+/// 1.65 and 3.6 with a threshold of 1e-3.
 ///
 /// With `derivatives`, the Jacobian of the last Newton iteration is kept for the
 /// implicit function theorem when that iteration refreshed it: it was taken
