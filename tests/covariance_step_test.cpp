@@ -16,8 +16,8 @@
 #include <Eigen/Cholesky>
 
 #include <limits>
-#include <vector>
 #include <random>
+#include <vector>
 
 #include "check.hpp"
 #include "derivative_check.hpp"
@@ -46,8 +46,8 @@ Mat<double, D, D> random_spd(double scale) {
   return scale * (a * a.transpose() / D + 0.1 * Mat<double, D, D>::Identity());
 }
 
-/// Information of `cameras` random cameras: Σ of rank-one terms, like W = Σ v R⁻¹
-/// seen along each camera's line of sight.
+/// Information of `cameras` random cameras, each like a camera's v R⁻¹: strong
+/// across its line of sight d (pixels), weak along it (depth).
 Mat3<double> random_information(int cameras) {
   std::normal_distribution<double> n;
   Mat3<double> W = Mat3<double>::Zero();

@@ -49,7 +49,7 @@ int main() {
   check_decomposition(Vec3<double>(3, -1, 2).asDiagonal());
   check_decomposition(with_eigenvalues(Vec3<double>(2, 2, 2)));        // all equal
   check_decomposition(with_eigenvalues(Vec3<double>(1, 1, 1 + 1e-12)));  // nearly equal
-  check_decomposition(with_eigenvalues(Vec3<double>(5, 0, 0)));        // rank one, like one camera's information
+  check_decomposition(with_eigenvalues(Vec3<double>(5, 0, 0)));        // rank one
   check_decomposition(with_eigenvalues(Vec3<double>(1e8, 1e-4, 0)));   // wide dynamic range
   // The eigenvalues themselves, for a prescribed spectrum.
   const SymmetricEigen3 e = symmetric_eigen3(with_eigenvalues(Vec3<double>(4, -1, 0.5)));
