@@ -177,9 +177,10 @@ struct CovarianceStep {
   /// halves per iteration, then falls quadratically (1 → 1e-3 in ~15).
   static constexpr int kMaxNewton = 40;
 
-  /// Solves the step from p (guess: the starting point if finite, else p). With
-  /// `derivatives`, rate and lu are left at the solution for the implicit
-  /// function theorem; without, only p_next is meaningful.
+  /// Solves the step from p. Newton starts from the closed form where it applies,
+  /// else from the guess if finite, else from p. With `derivatives`, rate and lu
+  /// are left at the solution for the implicit function theorem; without, only
+  /// p_next is meaningful.
   void solve(const KalmanBucy<Target>& kb, const Vec<double, np>& p, const Mat3<double>& W, double h,
              const Vec<double, np>* guess, bool derivatives = true) {
     p_next = guess && guess->allFinite() ? *guess : p;
