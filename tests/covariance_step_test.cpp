@@ -151,29 +151,30 @@ void derivatives_match_finite_differences() {
   }
 }
 
+/// Newton's method from the starting point: converged, residual at rounding
+/// level, positive definite.
+template <class Target>
+void newton_converges() {
+  using KB = KalmanBucy<Target>;
+  const KB kb{Target{}};
+  const Vec<double, KB::n> p = KB::template pack<double>(random_spd<KB::dim>(1e-2));
+  const Mat3<double> W = random_information(2);
+  CovarianceStep<Target> step;
+  step.solve(kb, p, W, 0.05, nullptr, true);
+  CHECK(step.converged);
+  CHECK(relative_residual(kb, p, W, 0.05, step.p_next) <= 1e-13);
+  CHECK(positive_definite<Target>(step.p_next));
+}
+
 void newton_handles_the_rest() {
   {
     const KalmanBucy<DriftingTarget> kb{DriftingTarget{}};
-    const Vec<double, 6> p = KalmanBucy<DriftingTarget>::pack<double>(random_spd<3>(1e-2));
-    const Mat3<double> W = random_information(2);
     Vec<double, 6> X = Vec<double, 6>::Zero();
-    CHECK(!CovarianceStep<DriftingTarget>::closed_form(kb, p, W, 0.05, X));
-    CovarianceStep<DriftingTarget> step;
-    step.solve(kb, p, W, 0.05, nullptr, true);
-    CHECK(step.converged);
-    CHECK(relative_residual(kb, p, W, 0.05, step.p_next) <= 1e-13);
-    CHECK(positive_definite<DriftingTarget>(step.p_next));
+    const Vec<double, 6> p = KalmanBucy<DriftingTarget>::pack<double>(random_spd<3>(1e-2));
+    CHECK(!CovarianceStep<DriftingTarget>::closed_form(kb, p, random_information(2), 0.05, X));  // A_c ≠ 0
   }
-  {
-    const KalmanBucy<ConstantVelocity> kb{ConstantVelocity{}};
-    const Vec<double, 21> p = KalmanBucy<ConstantVelocity>::pack<double>(random_spd<6>(1e-2));
-    const Mat3<double> W = random_information(2);
-    CovarianceStep<ConstantVelocity> step;
-    step.solve(kb, p, W, 0.05, nullptr, true);
-    CHECK(step.converged);
-    CHECK(relative_residual(kb, p, W, 0.05, step.p_next) <= 1e-13);
-    CHECK(positive_definite<ConstantVelocity>(step.p_next));
-  }
+  newton_converges<DriftingTarget>();
+  newton_converges<ConstantVelocity>();
   {
     const KalmanBucy<ConstantPosition> kb{ConstantPosition{}};
     Vec<double, 6> p = KalmanBucy<ConstantPosition>::pack<double>(random_spd<3>(1e-2));

@@ -4,8 +4,8 @@
 // The closed-form backward-Euler covariance step (ocp/coupled_step.hpp) needs
 // one per shooting node. Jacobi is backward stable and accurate to rounding
 // even for repeated or zero eigenvalues (where the closed-form cubic loses
-// digits), and converges quadratically: three to four sweeps of three
-// rotations reach machine precision. No heap, no exceptions, and no need for
+// digits), and converges quadratically: two to four sweeps of three rotations
+// reach machine precision (two in the NMPC's benchmark loop). No heap, no exceptions, and no need for
 // <Eigen/Eigenvalues> in every NMPC translation unit.
 
 #include <cmath>
@@ -45,21 +45,17 @@ inline SymmetricEigen3 symmetric_eigen3(const Mat3<double>& M) {
         const double theta = (a(q, q) - a(p, p)) / (2.0 * apq);
         const double t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1.0));
         const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
-        for (int k = 0; k < 3; ++k) {  // a ← a G (columns p, q)
-          const double akp = a(k, p), akq = a(k, q);
-          a(k, p) = c * akp - s * akq;
-          a(k, q) = s * akp + c * akq;
-        }
-        for (int k = 0; k < 3; ++k) {  // a ← Gᵀ a (rows p, q)
-          const double apk = a(p, k), aqk = a(q, k);
-          a(p, k) = c * apk - s * aqk;
-          a(q, k) = s * apk + c * aqk;
-        }
-        for (int k = 0; k < 3; ++k) {  // v ← v G
-          const double vkp = v(k, p), vkq = v(k, q);
-          v(k, p) = c * vkp - s * vkq;
-          v(k, q) = s * vkp + c * vkq;
-        }
+        // x ← x G for the rotation G in the (p, q) plane, on any 3x3 expression.
+        auto rotate_columns = [&](auto&& x) {
+          for (int k = 0; k < 3; ++k) {
+            const double xkp = x(k, p), xkq = x(k, q);
+            x(k, p) = c * xkp - s * xkq;
+            x(k, q) = s * xkp + c * xkq;
+          }
+        };
+        rotate_columns(a);              // a ← a G
+        rotate_columns(a.transpose());  // a ← Gᵀ a
+        rotate_columns(v);              // v ← v G
       }
     }
   }

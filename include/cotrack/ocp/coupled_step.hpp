@@ -26,6 +26,7 @@
 
 #include "cotrack/estimate/kalman_bucy.hpp"
 #include "cotrack/integrate/rk4.hpp"
+#include "cotrack/math/fixed_cholesky.hpp"
 #include "cotrack/math/fixed_lu.hpp"
 #include "cotrack/math/symmetric_eigen3.hpp"
 #include "cotrack/ocp/team.hpp"
@@ -228,19 +229,8 @@ struct CovarianceStep {
     using KB = KalmanBucy<Target>;
     if (!kb.target.A_c().isZero(0.0) || !Target::H().isIdentity(0.0)) return false;
     const Mat3<double> C = KB::template unpack<double>(p) + h * kb.target.Q_c();
-    // C = R Rᵀ, R lower triangular; fails on a non-positive or non-finite pivot.
-    Mat3<double> R = Mat3<double>::Zero();
-    for (int j = 0; j < 3; ++j) {
-      double d = C(j, j);
-      for (int k = 0; k < j; ++k) d -= R(j, k) * R(j, k);
-      if (!(d > 0) || !std::isfinite(d)) return false;
-      R(j, j) = std::sqrt(d);
-      for (int i = j + 1; i < 3; ++i) {
-        double s = C(i, j);
-        for (int k = 0; k < j; ++k) s -= R(i, k) * R(j, k);
-        R(i, j) = s / R(j, j);
-      }
-    }
+    Mat3<double> R;  // C = R Rᵀ
+    if (!fixed_cholesky(C, R)) return false;
     Mat3<double> M;
     M.noalias() = R.transpose() * W * R;
     const SymmetricEigen3 e = symmetric_eigen3(M);

@@ -25,6 +25,7 @@
 #include <tuple>
 
 #include "cotrack/estimate/kalman_bucy.hpp"
+#include "cotrack/math/fixed_cholesky.hpp"
 #include "cotrack/ocp/costs.hpp"
 #include "cotrack/ocp/coupled_step.hpp"
 #include "cotrack/ocp/distance_constraints.hpp"
@@ -597,21 +598,9 @@ class TrackingNmpc {
     return NmpcStatus::Ok;
   }
 
-  /// Cholesky test without <Eigen/Cholesky> (dim ≤ 9).
   static bool positive_definite(const CovarianceMatrix& P) {
-    CovarianceMatrix L = CovarianceMatrix::Zero();
-    for (int j = 0; j < dim; ++j) {
-      double d = P(j, j);
-      for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
-      if (!(d > 0)) return false;
-      L(j, j) = std::sqrt(d);
-      for (int i = j + 1; i < dim; ++i) {
-        double s = P(i, j);
-        for (int k = 0; k < j; ++k) s -= L(i, k) * L(j, k);
-        L(i, j) = s / L(j, j);
-      }
-    }
-    return true;
+    CovarianceMatrix L;
+    return fixed_cholesky(P, L);
   }
 
   // ------------------------------------------------------------ trajectory
