@@ -292,6 +292,27 @@ void test_known_solutions() {
   }
 }
 
+// Only H's lower triangle is read: junk (even NaN) above the diagonal changes
+// neither the solution nor the reported objective and residuals, which are
+// checked against the oracle with the symmetric H.
+void test_lower_triangle_only() {
+  unsigned seed = 40;
+  for (const int n : {5, 40, 120}) {
+    const KnownQp q = make_known_qp(n, n / 2, 0.3, seed++);
+    QpProblem junk = q.p;
+    junk.H.triangularView<Eigen::StrictlyUpper>().setConstant(std::numeric_limits<double>::quiet_NaN());
+    ActiveSetQp<> s(n, n / 2);
+    const QpInfo info = solve(s, junk);
+    check_solution(s, q.p, info);
+    CHECK((s.solution() - q.x).cwiseAbs().maxCoeff() <= 1e-7 * (1 + q.x.cwiseAbs().maxCoeff()));
+    CHECK(info.stationarity_residual <= 1e-8 * (1 + q.p.g.cwiseAbs().maxCoeff()));
+    // and the real-time path: new H (junk above) through set_matrices, then a resolve
+    CHECK(s.set_matrices(junk.H, junk.A) == QpStatus::Solved);
+    const QpInfo warm = s.resolve_same_matrices(junk.g, junk.lb, junk.ub, junk.lbA, junk.ubA);
+    check_solution(s, q.p, warm);
+  }
+}
+
 // Sparse row profiles take the solver's profile-skipping products.
 void test_banded_rows() {
   for (unsigned seed = 200; seed < 204; ++seed) {
@@ -776,6 +797,7 @@ void test_no_allocation() {
 
 int main() {
   test_known_solutions();
+  test_lower_triangle_only();
   test_banded_rows();
   test_structured_rows();
   test_brute_force();

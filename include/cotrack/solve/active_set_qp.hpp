@@ -295,8 +295,8 @@ class ActiveSetQp {
   }
 
   /// Solves the QP with new H and A (copied: the arguments need not outlive the
-  /// call). H must be symmetric: the factorisation reads its lower triangle, the
-  /// objective and residuals use all of it. ±kQpInfinity or ±inf mean no bound;
+  /// call). H is symmetric and only its lower triangle is read (the strict upper
+  /// triangle may hold anything). ±kQpInfinity or ±inf mean no bound;
   /// lb = ub and lbA = ubA are equalities, lb > ub gives Infeasible. Warm-starts
   /// from the working set left by the previous solve (or given with
   /// set_working_set), with its multipliers as the dual start; cold on the first
@@ -451,7 +451,9 @@ class ActiveSetQp {
   QpStatus load_hessian(const Eigen::Ref<const Eigen::MatrixXd>& H) noexcept {
     matrices_valid_ = false;
     if (H.rows() != n_ || H.cols() != n_) return QpStatus::InvalidInput;
-    h_ = H;
+    // The lower triangle only: the factorisation needs no more and the residuals
+    // use it as a selfadjoint view; h_'s strict upper triangle stays zero.
+    h_.template triangularView<Eigen::Lower>() = H;
     // NaN or inf in H stops the factorisation; only then is H scanned for them
     if (!factorize()) return h_.allFinite() ? QpStatus::NumericalFailure : QpStatus::InvalidInput;
     cached_.setZero();
@@ -463,13 +465,13 @@ class ActiveSetQp {
   // L Lᵀ = H (or H + εI); false if that fails too.
   bool factorize() noexcept {
     const double dmax = std::max(1.0, h_.diagonal().cwiseAbs().maxCoeff());
-    l_ = h_;
+    l_.template triangularView<Eigen::Lower>() = h_;
     regularized_ = false;
     eps_ = 0.0;
     if (detail::cholesky_in_place(l_, settings_.pivot_tolerance * dmax) >= 0) {
       if (settings_.hessian_regularization <= 0.0) return false;
       eps_ = settings_.hessian_regularization * dmax;
-      l_ = h_;
+      l_.template triangularView<Eigen::Lower>() = h_;
       l_.diagonal().array() += eps_;
       regularized_ = true;
       if (detail::cholesky_in_place(l_, settings_.pivot_tolerance * eps_) >= 0) return false;
@@ -1041,7 +1043,7 @@ class ActiveSetQp {
         ++info.active_rows;
       }
     }
-    work_.noalias() = h_ * x_;
+    work_.noalias() = h_.template selfadjointView<Eigen::Lower>() * x_;
     info.objective = 0.5 * x_.dot(work_) + g_.dot(x_);
     work_ += g_ + zb_;
     if (m_ > 0) work_.noalias() += a_.transpose() * zr_;

@@ -87,7 +87,7 @@ class AgentCondensing {
   }
 
   /// Adds this agent's block-diagonal reference Hessian Σ_k Γ(k,i)ᵀ Q_k Γ(k,j) into
-  /// the lower triangle of H (the caller mirrors it once all terms are in) at input
+  /// the lower triangle of H (the only part the NMPC builds and factorises) at input
   /// columns j·nu_total + offset. With the cost-to-go
   /// S_N = Q_N, S_i = Q_i + A_iᵀ S_i+1 A_i, every later node's cost seen from node
   /// i+1, the block row is H(i, j) = B_iᵀ S_i+1 Γ(i+1, j) for j ≤ i.

@@ -438,7 +438,9 @@ class TrackingNmpc {
   /// on, the slack s of the distance rows. Rows of A: N·nu rotor-force rows
   /// (node-major), then N·(K(K-1)/2 + K·max_obstacles) distance rows (node-major:
   /// agent pairs, then each agent's obstacles), each softened by s.
-  const Eigen::MatrixXd& qp_hessian() const { return H_; }
+  /// H is built and factorised as its lower triangle only; this returns it whole
+  /// (a copy: for inspection, not for the control loop).
+  Eigen::MatrixXd qp_hessian() const { return H_.selfadjointView<Eigen::Lower>(); }
   const Eigen::VectorXd& qp_gradient() const { return g_; }
   const Eigen::MatrixXd& qp_constraints() const { return A_; }
   const Eigen::VectorXd& qp_lower_bounds() const { return lb_; }
@@ -983,25 +985,35 @@ class TrackingNmpc {
     // over the last one's columns (the others' rows are zero there): a few thick
     // updates run nearer GEMM speed than one thin update per node, at the price
     // of some multiplications by zero. Avoidance rows are zero while their hinge
-    // is inactive (agents far apart, no obstacle near) and are left out.
+    // is inactive (agents far apart, no obstacle near) and are left out: a row is
+    // zero where its Jacobian in p and in every pose is, which is np + 7K numbers
+    // to look at instead of the k·nu of the condensed row.
     int active = 0;
     for (int k = 1; k <= N; ++k) {
       const int group_end = std::min(N, (k + kRankUpdateNodes - 1) / kRankUpdateNodes * kRankUpdateNodes);
       const int cols = group_end * nu;
-      const auto node_rows = coupling_rows_.middleRows(k * rows_per_node_, rows_per_node_).leftCols(cols);
+      const int row0 = k * rows_per_node_;
+      const auto node_rows = coupling_rows_.middleRows(row0, rows_per_node_).leftCols(cols);
       for (int r = 0; r < rows_per_node_; ++r)
-        if (!node_rows.row(r).head(k * nu).isZero(0.0)) active_rows_.row(active++).head(cols) = node_rows.row(r);
+        if (coupling_jacobian_nonzero(w, row0 + r)) active_rows_.row(active++).head(cols) = node_rows.row(r);
       if (k == group_end && active > 0) {
         H_.topLeftCorner(cols, cols).template selfadjointView<Eigen::Lower>().rankUpdate(
             active_rows_.topLeftCorner(active, cols).transpose());
         active = 0;
       }
     }
-    H_.template triangularView<Eigen::StrictlyUpper>() = H_.transpose();
     if (distance_rows_per_node_ > 0) {
       H_(num_variables, num_variables) = settings_.distance_constraints.violation_weight;
       distance_rows();
     }
+  }
+
+  /// False only if coupling row `row` has a zero Jacobian in p and in every
+  /// agent's pose, so that its condensed row is zero too.
+  static bool coupling_jacobian_nonzero(const Workspace& w, int row) {
+    bool nonzero = !w.coupling_p.row(row).isZero(0.0);
+    TeamT::for_each_agent([&](auto I) { nonzero = nonzero || !std::get<I>(w.agents).coupling_z.row(row).isZero(0.0); });
+    return nonzero;
   }
 
   template <int I>
