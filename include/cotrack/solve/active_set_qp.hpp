@@ -1046,7 +1046,14 @@ class ActiveSetQp {
     work_.noalias() = h_.template selfadjointView<Eigen::Lower>() * x_;
     info.objective = 0.5 * x_.dot(work_) + g_.dot(x_);
     work_ += g_ + zb_;
-    if (m_ > 0) work_.noalias() += a_.transpose() * zr_;
+    // Aᵀ z_A over the working set's rows only (every other z_A is zero), each over
+    // its non-zero profile, instead of a pass over all of A.
+    for (int j = 0; j < q_; ++j) {
+      const int r = ws_(j) - n_;
+      if (r < 0) continue;
+      const int s = rstart_(r);
+      detail::axpy1(work_.data() + s, a_.row(r).data() + s, zr_(r), rend_(r) - s);
+    }
     info.stationarity_residual = work_.cwiseAbs().maxCoeff();
     double primal = 0.0, dual = 0.0, comp = 0.0;
     for (int k = 0; k < n_ + m_; ++k) {
