@@ -5,8 +5,8 @@
 // one per shooting node. Jacobi is backward stable and accurate to rounding
 // even for repeated or zero eigenvalues (where the closed-form cubic loses
 // digits), and converges quadratically: two to four sweeps of three rotations
-// reach machine precision (two in the NMPC's benchmark loop). No heap, no exceptions, and no need for
-// <Eigen/Eigenvalues> in every NMPC translation unit.
+// reach machine precision (two in the NMPC's benchmark loop). No heap, no
+// exceptions, and no need for <Eigen/Eigenvalues> in every NMPC translation unit.
 
 #include <cmath>
 #include <limits>
