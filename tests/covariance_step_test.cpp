@@ -3,13 +3,16 @@
 // - ConstantPosition (A_c = 0, H = I) takes the closed form: its residual is at
 //   rounding level and X is positive definite, for covariances from 1e-6 to 1 m²,
 //   no camera, one camera (information weak along its line of sight) or several,
-//   and steps from 1 ms to 0.5 s;
-//   with no camera X = p + h Q_c exactly; a covariance that is not positive
-//   definite or an indefinite W is left to Newton's method.
+//   repeated eigenvalues of RᵀWR, and steps from 1 ms to 0.5 s;
+//   eigenvalue spreads of RᵀWR up to 1e7 (where it decomposes RᵀWR by Jacobi
+//   rotations instead of interpolating); with no camera X = p + h Q_c exactly; a
+//   covariance that is not positive definite or an indefinite W is left to
+//   Newton's method.
 // - The derivatives it leaves for the implicit function theorem match central
 //   differences of the solution in p and in W.
 // - A drifting 3-D target (A_c ≠ 0) and ConstantVelocity go through Newton's
 //   method and reach the same residual; non-finite input is not converged.
+#include <cotrack/math/quaternion.hpp>
 #include <cotrack/model/target.hpp>
 #include <cotrack/ocp/coupled_step.hpp>
 
@@ -98,6 +101,19 @@ void closed_form_solves_the_step() {
     CHECK(step.converged);
     CHECK(relative_residual(kb, p, W, h, step.p_next) <= 1e-13);
   }
+  // Repeated eigenvalues of M = RᵀWR, where the closed form interpolates at
+  // equal nodes: P = σ²I with W = cI (a triple eigenvalue) or one camera's W (a
+  // double one), and no camera (M = 0).
+  for (const double sigma2 : {1e-6, 1e-2, 1.0})
+    for (const double h : {1e-3, 0.05, 0.5})
+      for (const Mat3<double>& W : {Mat3<double>(3.6e4 * Mat3<double>::Identity()), random_information(1),
+                                    Mat3<double>(Mat3<double>::Zero())}) {
+        const Vec<double, 6> p = KB::pack<double>((sigma2 * Mat3<double>::Identity()).eval());
+        Vec<double, 6> X = Vec<double, 6>::Zero();
+        CHECK(CovarianceStep<ConstantPosition>::closed_form(kb, p, W, h, X));
+        worst = std::max(worst, relative_residual(kb, p, W, h, X));
+        CHECK(positive_definite<ConstantPosition>(X));
+      }
   std::printf("closed form: worst relative residual %.2e\n", worst);
   CHECK(worst <= 1e-13);
   // No camera: X = p + h Q_c.
@@ -109,6 +125,20 @@ void closed_form_solves_the_step() {
   Vec<double, 6> X = Vec<double, 6>::Zero();
   CHECK(!CovarianceStep<ConstantPosition>::closed_form(kb, -p, random_information(1), 1e-3, X));
   CHECK(X.isZero(0.0));
+  // Eigenvalue spreads of RᵀWR so wide that interpolation would amplify rounding
+  // beyond kMaxRoundingGain go through M's Jacobi eigen-decomposition: at
+  // 1e3 : 1 : 1e-3 and 1e4 : 1 : 1e-3 with P = I and h = 0.5 s that leaves
+  // residuals of 1.4e-14 and 1.4e-13, where interpolating would leave 1.4e-13
+  // and 2e-11.
+  for (const double top : {1e3, 1e4}) {
+    const Mat3<double> Q = quat_to_rotation<double>(Vec4<double>(0.9, 0.1, -0.3, 0.3).normalized());
+    const Mat3<double> W_wide = Q * Vec3<double>(top, 1.0, 1e-3).asDiagonal() * Q.transpose();
+    const Vec<double, 6> p_unit = KB::pack<double>(Mat3<double>::Identity());
+    Vec<double, 6> X_wide;
+    CHECK(CovarianceStep<ConstantPosition>::closed_form(kb, p_unit, W_wide, 0.5, X_wide));
+    CHECK(relative_residual(kb, p_unit, W_wide, 0.5, X_wide) <= 1e-12);
+    CHECK(positive_definite<ConstantPosition>(X_wide));
+  }
   // Nor an indefinite W (no real root), which no camera produces.
   CHECK(!CovarianceStep<ConstantPosition>::closed_form(kb, p, (-random_information(1)).eval(), 0.5, X));
   CHECK(X.isZero(0.0));
@@ -133,7 +163,9 @@ void derivatives_match_finite_differences() {
       s.solve(kb, q, W, h, nullptr, false);
       return s.p_next;
     };
-    // W's unique entries (00, 01, 02, 11, 12, 22), scaled to O(1) for differencing.
+    // W's unique entries (00, 01, 02, 11, 12, 22), scaled to O(1) for differencing,
+    // with steps of 1e-5: at 1e-6 the solution's rounding (a few 1e-15 of X) would
+    // be a third of the tolerance.
     Vec<double, 6> w;
     for (int e = 0; e < 6; ++e) w(e) = W(detail::kSym3Row[e], detail::kSym3Col[e]) / 1e4;
     auto in_w = [&](const Vec<double, 6>& v) {
@@ -147,7 +179,7 @@ void derivatives_match_finite_differences() {
       return (s.p_next * 1e6).eval();  // X ~ 1e-5..1e-3: scale to O(1) entries
     };
     CHECK(cotrack_test::max_fd_error(in_p, p, dX_dp, 1e-7) <= 1e-6);
-    CHECK(cotrack_test::max_fd_error(in_w, w, (dX_dW * 1e10).eval(), 1e-6) <= 1e-5);
+    CHECK(cotrack_test::max_fd_error(in_w, w, (dX_dW * 1e10).eval(), 1e-5) <= 1e-5);
   }
 }
 

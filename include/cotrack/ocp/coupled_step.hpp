@@ -20,6 +20,7 @@
 // and its derivatives follow from the implicit function theorem. It is first
 // order in h during slow transients; the agents keep fourth-order RK4.
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -141,16 +142,34 @@ CovarianceRate<Target> covariance_rate(const KalmanBucy<Target>& kb, const Vec<d
 ///
 /// For a target without drift observed in all its coordinates (A_c = 0, H = I,
 /// dim = 3: ConstantPosition) the equation is X + h X W X = C with C = p + h Q_c,
-/// which has a closed form: with C = R Rᵀ (Cholesky) and RᵀWR = V diag(m) Vᵀ,
-///   X = R V diag(z) Vᵀ Rᵀ,   z_i = 2 / (1 + √(1 + 4 h m_i)),
-/// the positive root of h m z² + z = 1, i.e. the unique positive definite
-/// solution (the one Newton-Kleinman converges to).
+/// which has a closed form: with C = R Rᵀ (Cholesky), X = R Y Rᵀ turns it into
+/// Y + h Y M Y = I for M = RᵀWR, whose positive definite solution is the matrix
+/// function Y = f(M) with
+///   f(m) = 2 / (1 + s(m)),   s(m) = √(1 + 4hm),
+/// the positive root of h m z² + z = 1 (the solution Newton-Kleinman converges to).
+/// f(M) is its interpolating polynomial at M's eigenvalues (Newton's form):
+///   f(M) = f(m₀) I + f[m₀, m₁] (M - m₀I) + f[m₀, m₁, m₂] (M - m₀I)(M - m₁I),
+/// and f's divided differences have forms without cancellation, from
+/// s(a) - s(b) = 4h (a - b) / (s(a) + s(b)):
+///   f[a, b]    = -8h / ((1 + s_a)(1 + s_b)(s_a + s_b)),
+///   f[a, b, c] = 32h² (1 + s_a + s_b + s_c) / ((1 + s_a)(1 + s_b)(1 + s_c)(s_a + s_b)(s_b + s_c)(s_a + s_c)),
+/// so repeated or nearly repeated eigenvalues need no special case, and only the
+/// eigenvalues are needed (symmetric_eigenvalues3, math/symmetric_eigen3.hpp),
+/// not eigenvectors.
+/// The nodes go middle, largest, smallest. Rounding in the polynomial is at most
+/// about |f[m₀, m₁]| ρ₀ + f[m₀, m₁, m₂] ρ₀ ρ₁ units of ε (ρᵢ = ‖M - mᵢI‖; Y's
+/// entries are at most 1). In the NMPC's benchmark loops this gain stays below
+/// 0.6; eigenvalues 1e3, 1 and 1e-3 at h = 0.5 s give 267. Above
+/// kMaxRoundingGain, Y = V diag(f(m)) Vᵀ from M's Jacobi eigen-decomposition
+/// instead, which is backward stable at any spread.
 ///
-/// Cholesky and Jacobi rotations are backward stable, so the residual is at
-/// rounding level relative to the equation's terms (at most 6e-15 over the 300
-/// random cases of tests/covariance_step_test.cpp, with h up to 0.5 s and
-/// information spread over 3.6e3). When derivatives are asked for, one Newton
-/// iteration from it supplies the Jacobian (and confirms convergence).
+/// The residual is at rounding level relative to the equation's terms (at most
+/// 7e-14 over the cases of tests/covariance_step_test.cpp, with h up to 0.5 s,
+/// information spread over 3.6e3 and repeated eigenvalues).
+/// Its largest part is the absolute error ε‖M‖ of M's smallest eigenvalue, times
+/// h: the accuracy to which rounding W's entries (at ε‖W‖) already fixes W's weak
+/// direction. When derivatives are asked for, one Newton iteration from it
+/// supplies the Jacobian (and confirms convergence).
 ///
 /// Otherwise Newton's method runs from the guess; for this Riccati equation it is the
 /// Newton-Kleinman iteration: from any symmetric positive definite guess the
@@ -222,8 +241,13 @@ struct CovarianceStep {
     }
   }
 
+  /// Largest rounding gain of the interpolating polynomial (above) that the closed
+  /// form accepts before it decomposes M by Jacobi rotations instead.
+  static constexpr double kMaxRoundingGain = 100.0;
+
   /// The closed form above into X, if A_c = 0 and H = I, C = p + h Q_c is
-  /// positive definite and W is not indefinite; else false and X unchanged.
+  /// positive definite and 1 + 4hm > 0 for every eigenvalue m of RᵀWR (true
+  /// unless W is indefinite); else false and X unchanged.
   static bool closed_form(const KalmanBucy<Target>& kb, const Vec<double, np>& p, const Mat3<double>& W, double h,
                           Vec<double, np>& X) {
     using KB = KalmanBucy<Target>;
@@ -233,18 +257,49 @@ struct CovarianceStep {
     if (!fixed_cholesky(C, R)) return false;
     Mat3<double> M;
     M.noalias() = R.transpose() * W * R;
-    const SymmetricEigen3 e = symmetric_eigen3(M);
-    Mat3<double> RV;
-    RV.noalias() = R * e.vectors;
-    Vec3<double> z;
-    for (int i = 0; i < 3; ++i) {
-      const double discriminant = 1.0 + 4.0 * h * e.values(i);  // < 0 only for an indefinite W
-      if (!(discriminant >= 0)) return false;
-      z(i) = 2.0 / (1.0 + std::sqrt(discriminant));
-    }
-    const Mat3<double> P_next = RV * z.asDiagonal() * RV.transpose();
+    Mat3<double> Y;
+    if (!reduced_solution(M, h, Y)) return false;
+    Mat3<double> RY;
+    RY.noalias() = R * Y;
+    Mat3<double> P_next;
+    P_next.noalias() = RY * R.transpose();
     if (!P_next.allFinite()) return false;
     X = KB::template pack<double>(P_next);
+    return true;
+  }
+
+ private:
+  // Y = f(M), the solution of Y + hYMY = I: by interpolation at M's eigenvalues
+  // while its rounding gain is at most kMaxRoundingGain, else from M's Jacobi
+  // eigen-decomposition. False if 1 + 4hm ≤ 0 for an eigenvalue m (or NaN).
+  static bool reduced_solution(const Mat3<double>& M, double h, Mat3<double>& Y) {
+    const Vec3<double> m = symmetric_eigenvalues3(M);  // ascending
+    const double m0 = m(1), m1 = m(2), m2 = m(0);      // the nodes: middle, largest, smallest
+    const double d0 = 1.0 + 4.0 * h * m0, d1 = 1.0 + 4.0 * h * m1, d2 = 1.0 + 4.0 * h * m2;
+    if (!(d0 > 0 && d1 > 0 && d2 > 0)) return false;  // also rejects NaN
+    const double s0 = std::sqrt(d0), s1 = std::sqrt(d1), s2 = std::sqrt(d2);
+    const double f0 = 2.0 / (1.0 + s0);
+    const double f01 = -8.0 * h / ((1.0 + s0) * (1.0 + s1) * (s0 + s1));
+    const double f012 = 32.0 * h * h * (1.0 + s0 + s1 + s2) /
+                        ((1.0 + s0) * (1.0 + s1) * (1.0 + s2) * (s0 + s1) * (s1 + s2) * (s0 + s2));
+    const double rho0 = std::max(m1 - m0, m0 - m2), rho1 = m1 - m2;
+    if (-f01 * rho0 + f012 * rho0 * rho1 <= kMaxRoundingGain) {
+      Mat3<double> M0 = M, M1 = M;
+      M0.diagonal().array() -= m0;
+      M1.diagonal().array() -= m1;
+      Y = f01 * M0;
+      Y.diagonal().array() += f0;
+      Y.noalias() += f012 * (M0 * M1);
+      return true;
+    }
+    const SymmetricEigen3 e = symmetric_eigen3(M);
+    Vec3<double> z;
+    for (int i = 0; i < 3; ++i) {
+      const double discriminant = 1.0 + 4.0 * h * e.values(i);
+      if (!(discriminant > 0)) return false;
+      z(i) = 2.0 / (1.0 + std::sqrt(discriminant));
+    }
+    Y.noalias() = e.vectors * z.asDiagonal() * e.vectors.transpose();
     return true;
   }
 };
