@@ -21,12 +21,16 @@
 // enough (NX x NU·k) for Eigen's GEMM kernels, which beat a loop of small
 // block products by about 10 % in time at the same instruction count. GEMM's
 // blocking buffers stay on the stack at these sizes (the allocation tests check).
+// Γ's own recursion, the largest of them, has a fixed number of rows and goes
+// through a register-blocked kernel instead (solve/detail/fixed_rows_product.hpp).
 
+#include <algorithm>
 #include <array>
 #include <utility>
 #include <vector>
 
 #include "cotrack/math/types.hpp"
+#include "cotrack/solve/detail/fixed_rows_product.hpp"
 
 namespace cotrack {
 
@@ -71,8 +75,12 @@ class AgentCondensing {
       if (k > 0) {
         auto G_next = row_of_gamma(k + 1, k);
         if constexpr (IG + NU == NX) {
-          G_next.template topRows<NX - NU>().noalias() = A[k].template topRows<NX - NU>() * gamma_row(k);
-          G_next.template bottomRows<NU>() = gamma_row(k).template bottomRows<NU>();
+          // The rows other than γ, rounded up to a multiple of 8 with γ rows (which
+          // A's rows [0 I] reproduce exactly), by the register-blocked kernel; the
+          // remaining γ rows are copied.
+          constexpr int R = std::min(NX, (NX - NU + 7) / 8 * 8);
+          detail::fixed_rows_product<R, NX>(A[k].data(), NX, gamma_row(k).data(), NX, NU * k, G_next.data(), NX);
+          G_next.template bottomRows<NX - R>() = gamma_row(k).template bottomRows<NX - R>();
         } else {
           G_next.noalias() = A[k] * gamma_row(k);
         }

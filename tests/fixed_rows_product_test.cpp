@@ -1,0 +1,74 @@
+// Specification of solve/detail/fixed_rows_product.hpp, the register-blocked
+// product behind condensing's Γ recursion, against Eigen's product:
+// - for the quadrotor's shape (16 x 17) and others (13 x 17, 6 x 6, 1 x 3), every
+//   column count from 0 to 2W + 3 and the horizon's 76, and the register blocks
+//   W = 1, 3 and 8 (the three builds' choices) as well as this build's default:
+//   C = A B to 1e-15 of ‖A‖‖B‖;
+// - with leading dimensions larger than the blocks: rows of C from R on and its
+//   columns from `cols` on keep their contents (NaN sentinels stay NaN, and
+//   NaN in A's or B's unused rows and columns does not leak in).
+#include <cotrack/solve/detail/fixed_rows_product.hpp>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "check.hpp"
+
+using namespace cotrack;
+
+namespace {
+std::mt19937 rng(11);
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+
+Eigen::MatrixXd random_matrix(int rows, int cols) {
+  std::normal_distribution<double> n;
+  Eigen::MatrixXd m(rows, cols);
+  for (int j = 0; j < cols; ++j)
+    for (int i = 0; i < rows; ++i) m(i, j) = n(rng);
+  return m;
+}
+
+/// A (R x K) and B (K x cols) inside larger NaN-filled arrays, C inside a
+/// NaN-filled array: the product over the blocks, the rest untouched.
+template <int R, int K, int W>
+void check_product(int cols) {
+  constexpr int pad = 3;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Constant(R + pad, K + 1, kNan);
+  Eigen::MatrixXd B = Eigen::MatrixXd::Constant(K + pad, cols + 1, kNan);
+  Eigen::MatrixXd C = Eigen::MatrixXd::Constant(R + pad, cols + 2, kNan);
+  A.topLeftCorner(R, K) = random_matrix(R, K);
+  B.topLeftCorner(K, cols) = random_matrix(K, cols);
+  detail::fixed_rows_product<R, K, W>(A.data(), static_cast<int>(A.rows()), B.data(), static_cast<int>(B.rows()),
+                                      cols, C.data(), static_cast<int>(C.rows()));
+  const Eigen::MatrixXd expected = A.topLeftCorner(R, K) * B.topLeftCorner(K, cols);
+  const double scale = std::max(1.0, A.topLeftCorner(R, K).norm() * B.topLeftCorner(K, cols).norm());
+  CHECK(C.topLeftCorner(R, cols).allFinite());
+  CHECK((C.topLeftCorner(R, cols) - expected).norm() <= 1e-15 * scale);
+  CHECK(C.bottomRows(pad).array().isNaN().all());
+  CHECK(C.rightCols(2).array().isNaN().all());
+}
+
+template <int R, int K, int W>
+void check_all_column_counts() {
+  for (int cols = 0; cols <= 2 * W + 3; ++cols) check_product<R, K, W>(cols);
+  check_product<R, K, W>(76);
+}
+
+template <int R, int K>
+void check_shape() {
+  check_all_column_counts<R, K, 1>();
+  check_all_column_counts<R, K, 3>();
+  check_all_column_counts<R, K, 8>();
+  check_all_column_counts<R, K, detail::kFixedRowsBlock>();
+}
+}  // namespace
+
+int main() {
+  check_shape<16, 17>();
+  check_shape<13, 17>();
+  check_shape<6, 6>();
+  check_shape<1, 3>();
+  std::printf("register block of this build: %d columns\n", detail::kFixedRowsBlock);
+  return cotrack_test::report("fixed_rows_product");
+}
