@@ -19,7 +19,7 @@
 // backward stable and accurate to rounding even for repeated or zero
 // eigenvalues; it converges quadratically (two to four sweeps of three
 // rotations reach machine precision). About twelve times the cost (374 against
-// 32 ns for random matrices, -O3 -march=native, in one run); the
+// 32 ns for random SPD matrices, -O3 -march=native, best of 30 runs); the
 // covariance step falls back to it where interpolation would amplify rounding.
 
 #include <algorithm>

@@ -68,7 +68,8 @@ class AgentCondensing {
   /// restricted to the pose rows: 7 instead of NX columns.
   /// The rotor forces γ (rows IG) obey γ̇ = u exactly (TrackingAgent), so A_k's γ
   /// rows are [0 I 0] and Γ(k+1, j) keeps Γ(k, j)'s γ rows: when they are the last
-  /// rows, only the others are multiplied.
+  /// rows, only the others (rounded up to a multiple of 8 rows) are multiplied, in
+  /// registers, and the rest are copied.
   template <int IP, int IQ, int IG, class ArrA, class ArrB, class ArrPZ, class ArrBP, class ArrAPP>
   void sensitivities(const ArrA& A, const ArrB& B, const ArrPZ& P_z, const ArrBP& B_P, const ArrAPP& A_PP) {
     for (int k = 0; k < N; ++k) {
