@@ -164,8 +164,8 @@ void derivatives_match_finite_differences() {
       return s.p_next;
     };
     // W's unique entries (00, 01, 02, 11, 12, 22), scaled to O(1) for differencing,
-    // with steps of 1e-5: at 1e-6 the solution's rounding (a few 1e-15 of X) would
-    // be a third of the tolerance.
+    // with steps of 1e-5: at 1e-6 the solution's rounding (a few 1e-15 of X) makes
+    // one case of the ten miss the tolerance (2.5e-5; 3e-6 at 1e-5).
     Vec<double, 6> w;
     for (int e = 0; e < 6; ++e) w(e) = W(detail::kSym3Row[e], detail::kSym3Col[e]) / 1e4;
     auto in_w = [&](const Vec<double, 6>& v) {
