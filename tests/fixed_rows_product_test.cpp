@@ -3,7 +3,8 @@
 // - for the quadrotor's shape (16 x 17) and others (13 x 17, 6 x 6, 1 x 3), every
 //   column count from 0 to 2W + 3 and the horizon's 76, and the register blocks
 //   W = 1, 3 and 8 (the three builds' choices) as well as this build's default:
-//   C = A B to 1e-15 of ‖A‖‖B‖;
+//   C = A B to 1e-15 of ‖A‖‖B‖, and fixed_rows_product_add's C += A B to 1e-15
+//   of ‖A‖‖B‖ + ‖C‖ from a random C;
 // - with leading dimensions larger than the blocks: rows of C from R on and its
 //   columns from `cols` on keep their contents (NaN sentinels stay NaN, and
 //   NaN in A's or B's unused rows and columns does not leak in).
@@ -30,8 +31,9 @@ Eigen::MatrixXd random_matrix(int rows, int cols) {
 }
 
 /// A (R x K) and B (K x cols) inside larger NaN-filled arrays, C inside a
-/// NaN-filled array: the product over the blocks, the rest untouched.
-template <int R, int K, int W>
+/// NaN-filled array (random in its R x cols block when accumulating): the
+/// product over the blocks, the rest untouched.
+template <int R, int K, int W, bool Accumulate>
 void check_product(int cols) {
   constexpr int pad = 3;
   Eigen::MatrixXd A = Eigen::MatrixXd::Constant(R + pad, K + 1, kNan);
@@ -39,10 +41,17 @@ void check_product(int cols) {
   Eigen::MatrixXd C = Eigen::MatrixXd::Constant(R + pad, cols + 2, kNan);
   A.topLeftCorner(R, K) = random_matrix(R, K);
   B.topLeftCorner(K, cols) = random_matrix(K, cols);
-  detail::fixed_rows_product<R, K, W>(A.data(), static_cast<int>(A.rows()), B.data(), static_cast<int>(B.rows()),
-                                      cols, C.data(), static_cast<int>(C.rows()));
-  const Eigen::MatrixXd expected = A.topLeftCorner(R, K) * B.topLeftCorner(K, cols);
-  const double scale = std::max(1.0, A.topLeftCorner(R, K).norm() * B.topLeftCorner(K, cols).norm());
+  const int lda = static_cast<int>(A.rows()), ldb = static_cast<int>(B.rows()), ldc = static_cast<int>(C.rows());
+  Eigen::MatrixXd expected = A.topLeftCorner(R, K) * B.topLeftCorner(K, cols);
+  double scale = std::max(1.0, A.topLeftCorner(R, K).norm() * B.topLeftCorner(K, cols).norm());
+  if constexpr (Accumulate) {
+    C.topLeftCorner(R, cols) = random_matrix(R, cols);
+    expected += C.topLeftCorner(R, cols);
+    scale += C.topLeftCorner(R, cols).norm();
+    detail::fixed_rows_product_add<R, K, W>(A.data(), lda, B.data(), ldb, cols, C.data(), ldc);
+  } else {
+    detail::fixed_rows_product<R, K, W>(A.data(), lda, B.data(), ldb, cols, C.data(), ldc);
+  }
   CHECK(C.topLeftCorner(R, cols).allFinite());
   CHECK((C.topLeftCorner(R, cols) - expected).norm() <= 1e-15 * scale);
   CHECK(C.bottomRows(pad).array().isNaN().all());
@@ -51,8 +60,12 @@ void check_product(int cols) {
 
 template <int R, int K, int W>
 void check_all_column_counts() {
-  for (int cols = 0; cols <= 2 * W + 3; ++cols) check_product<R, K, W>(cols);
-  check_product<R, K, W>(76);
+  for (int cols = 0; cols <= 2 * W + 3; ++cols) {
+    check_product<R, K, W, false>(cols);
+    check_product<R, K, W, true>(cols);
+  }
+  check_product<R, K, W, false>(76);
+  check_product<R, K, W, true>(76);
 }
 
 template <int R, int K>
@@ -67,6 +80,9 @@ void check_shape() {
 int main() {
   check_shape<16, 17>();
   check_shape<13, 17>();
+  check_shape<17, 13>();
+  check_shape<4, 17>();
+  check_shape<7, 5>();
   check_shape<6, 6>();
   check_shape<1, 3>();
   std::printf("register block of this build: %d columns\n", detail::kFixedRowsBlock);

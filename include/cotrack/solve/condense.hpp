@@ -17,12 +17,14 @@
 // Cost per agent is O(N² nx_a² nu_a) for Γ, O(N nx_a³) for S; coupling adds
 // O(N³ nu² rows) through the staircase of R.
 // The packed blocks Γ(k, 0..k-1) of one node are adjacent in memory, so every
-// recursion runs as one product per node over all earlier inputs at once: large
-// enough (NX x NU·k) for Eigen's GEMM kernels, which beat a loop of small
-// block products by about 10 % in time at the same instruction count. GEMM's
-// blocking buffers stay on the stack at these sizes (the allocation tests check).
-// Γ's own recursion, the largest of them, has a fixed number of rows and goes
-// through a register-blocked kernel instead (solve/detail/fixed_rows_product.hpp).
+// recursion runs as one product per node over all earlier inputs at once. The
+// per-agent products (Γ, Γ_P, the cost-to-go and H's block rows) have
+// compile-time row counts and go through a register-blocked kernel
+// (solve/detail/fixed_rows_product.hpp), which has no packing overhead at these
+// sizes; it made sensitivities and add_hessian 1.5x and 2x as fast as Eigen's
+// GEMM did. The coupling rows, whose number is known at run time only, and the
+// rank update stay with Eigen, whose blocking buffers stay on the stack at
+// these sizes (the allocation tests check).
 
 #include <algorithm>
 #include <array>
@@ -86,9 +88,15 @@ class AgentCondensing {
           G_next.noalias() = A[k] * gamma_row(k);
         }
         auto GP_next = row_of_gamma_p(k + 1, k);
-        GP_next.noalias() = A_PP[k] * gamma_p_row(k);
-        GP_next.noalias() += P_z[k].template leftCols<3>() * G_next.template middleRows<3>(IP);
-        GP_next.noalias() += P_z[k].template rightCols<4>() * G_next.template middleRows<4>(IQ);
+        const int cols = NU * k;
+        detail::fixed_rows_product<NP, NP>(A_PP[k].data(), NP, gamma_p_row(k).data(), NP, cols, GP_next.data(), NP);
+        if constexpr (IQ == IP + 3) {
+          detail::fixed_rows_product_add<NP, 7>(P_z[k].data(), NP, G_next.data() + IP, NX, cols, GP_next.data(), NP);
+        } else {
+          detail::fixed_rows_product_add<NP, 3>(P_z[k].data(), NP, G_next.data() + IP, NX, cols, GP_next.data(), NP);
+          detail::fixed_rows_product_add<NP, 4>(P_z[k].data() + 3 * NP, NP, G_next.data() + IQ, NX, cols,
+                                                GP_next.data(), NP);
+        }
       }
       gamma_[lower_block_index(k + 1, k)] = B[k];
       gamma_p_[lower_block_index(k + 1, k)] = B_P[k];
@@ -108,8 +116,9 @@ class AgentCondensing {
     cost_to_go_ = Q[N];
     for (int i = N - 1; i >= 0; --i) {
       const int cols = NU * (i + 1);
-      b_s_.noalias() = B[i].transpose() * cost_to_go_;
-      h_row_.leftCols(cols).noalias() = b_s_ * gamma_row(i + 1);
+      b_t_ = B[i].transpose();
+      detail::fixed_rows_product<NU, NX>(b_t_.data(), NU, cost_to_go_.data(), NX, NX, b_s_.data(), NU);
+      detail::fixed_rows_product<NU, NX>(b_s_.data(), NU, gamma_row(i + 1).data(), NX, cols, h_row_.data(), NU);
       for (int j = 0; j <= i; ++j)
         H.template block<NU, NU>(i * nu_total + offset, j * nu_total + offset) += h_row_.template middleCols<NU>(NU * j);
       if (i > 0) lyapunov_step<IG>(A[i], Q[i]);
@@ -138,19 +147,23 @@ class AgentCondensing {
   void lyapunov_step(const Mat<double, NX, NX>& A, const Mat<double, NX, NX>& Q) {
     if constexpr (IG + NU == NX) {
       constexpr int M = NX - NU;  // rows and columns other than γ
-      const auto A_bar = A.template topLeftCorner<M, M>();
-      const auto C = A.template topRightCorner<M, NU>();
-      // S A = [S₁ Ā, S₁ C + S₂] with S = [S₁ S₂] split after column M.
-      s_a_.template leftCols<M>().noalias() = cost_to_go_.template leftCols<M>() * A_bar;
+      const double* S = cost_to_go_.data();
+      // S A = [S₁ Ā, S₁ C + S₂] with S = [S₁ S₂] split after column M and
+      // A = [Ā C; 0 I] after row and column M (column-major: Ā at A, C at A + M·NX).
+      detail::fixed_rows_product<NX, M>(S, NX, A.data(), NX, M, s_a_.data(), NX);
       s_a_.template rightCols<NU>() = cost_to_go_.template rightCols<NU>();
-      s_a_.template rightCols<NU>().noalias() += cost_to_go_.template leftCols<M>() * C;
-      // Aᵀ (S A) = [Āᵀ T; Cᵀ T + U] with S A = [T; U] split after row M.
+      detail::fixed_rows_product_add<NX, M>(S, NX, A.data() + M * NX, NX, NU, s_a_.data() + M * NX, NX);
+      // Aᵀ (S A) = [Āᵀ T; Cᵀ T + U] with S A = [T; U] split after row M: the first
+      // M rows and the lower-right block by the kernel (Āᵀ and Cᵀ from one
+      // transposed copy of A's first M rows), the lower-left block as the
+      // transpose of the upper-right, so S stays exactly symmetric.
+      a_top_t_ = A.template topRows<M>().transpose();
       cost_to_go_.template topRows<M>() = Q.template topRows<M>();
-      cost_to_go_.template topRows<M>().noalias() += A_bar.transpose() * s_a_.template topRows<M>();
+      detail::fixed_rows_product_add<M, M>(a_top_t_.data(), NX, s_a_.data(), NX, NX, cost_to_go_.data(), NX);
       cost_to_go_.template bottomRightCorner<NU, NU>() =
           Q.template bottomRightCorner<NU, NU>() + s_a_.template bottomRightCorner<NU, NU>();
-      cost_to_go_.template bottomRightCorner<NU, NU>().noalias() +=
-          C.transpose() * s_a_.template topRightCorner<M, NU>();
+      detail::fixed_rows_product_add<NU, M>(a_top_t_.data() + M, NX, s_a_.data() + M * NX, NX, NU,
+                                            cost_to_go_.data() + M * NX + M, NX);
       cost_to_go_.template bottomLeftCorner<NU, M>() = cost_to_go_.template topRightCorner<M, NU>().transpose();
     } else {
       s_a_.noalias() = cost_to_go_ * A;
@@ -169,9 +182,11 @@ class AgentCondensing {
 
   std::vector<MatXU> gamma_;
   std::vector<MatPU> gamma_p_;
-  // Scratch of add_hessian: S_i+1, S_i+1 A_i, B_iᵀ S_i+1 and H(i, 0..i).
+  // Scratch of add_hessian: S_i+1, S_i+1 A_i, A_i's first NX - NU rows
+  // transposed, B_iᵀ, B_iᵀ S_i+1 and H(i, 0..i).
   Mat<double, NX, NX> cost_to_go_, s_a_;
-  Mat<double, NU, NX> b_s_;
+  Mat<double, NX, NX - NU> a_top_t_;
+  Mat<double, NU, NX> b_t_, b_s_;
   Mat<double, NU, NU * N> h_row_;
 };
 

@@ -1,8 +1,8 @@
 #pragma once
-// C = A B for a small compile-time number of rows R and depth K and a run-time
-// number of columns, on raw column-major storage: the recursion Γ(k+1, ·) =
-// A_k Γ(k, ·) of condensing (solve/condense.hpp), 16 x 17 times 17 x 4k for a
-// quadrotor. Eigen sends these shapes to its general GEMM, whose packing costs
+// C = A B (or C += A B) for a small compile-time number of rows R and depth K
+// and a run-time number of columns, on raw column-major storage: the per-agent
+// products of condensing (solve/condense.hpp), such as Γ(k+1, ·) = A_k Γ(k, ·),
+// 16 x 17 times 17 x 4k for a quadrotor, or the cost-to-go's 17 x 13 times 13 x 13. Eigen sends these shapes to its general GEMM, whose packing costs
 // about as much as the multiply-adds at this size. Here a block of W columns of
 // C stays in vector registers while A's columns stream from L1, so each load of
 // A serves W multiply-adds.
@@ -19,27 +19,83 @@
 
 namespace cotrack::detail {
 
-/// Columns of C per register block for this build's SIMD registers.
+/// Columns of C per register block for this build's SIMD registers, and the
+/// doubles in one of those registers.
 #if defined(EIGEN_VECTORIZE_AVX512)
 inline constexpr int kFixedRowsBlock = 8;
+inline constexpr int kRowPacket = 8;
 #elif defined(EIGEN_VECTORIZE_AVX)
 inline constexpr int kFixedRowsBlock = 3;
+inline constexpr int kRowPacket = 4;
 #else
 inline constexpr int kFixedRowsBlock = 1;
+inline constexpr int kRowPacket = 2;
 #endif
 
-/// C(0:R, 0:W) = A(0:R, 0:K) B(0:K, 0:W), the block in registers.
-template <int R, int K, int W>
-inline void fixed_rows_product_block(const double* A, int lda, const double* B, int ldb, double* C,
-                                     int ldc) noexcept {
-  Mat<double, R, W> acc = Mat<double, R, W>::Zero();
-  for (int l = 0; l < K; ++l) {
-    const Eigen::Map<const Vec<double, R>> a(A + l * lda);
+/// Rows Offset .. Offset + Rows of a register block of W columns of C. Eigen
+/// vectorises a fixed-size column only when a packet size divides its length,
+/// so a block of R rows is split into whole packets and the binary digits of
+/// the remainder (17 = 16 + 1, 13 = 8 + 4 + 1): every piece runs in full
+/// registers, none in scalar code.
+template <int Rows, int Offset, int W>
+struct RowPiece {
+  Mat<double, Rows, W> acc;
+  void zero() { acc.setZero(); }
+  void load(const double* C, int ldc) {
+    for (int w = 0; w < W; ++w) acc.col(w) = Eigen::Map<const Vec<double, Rows>>(C + w * ldc + Offset);
+  }
+  // acc += A(rows, l) B(l, 0:W), with a_col = A(0, l).
+  void add(const double* a_col, const double* B, int ldb, int l) {
+    const Eigen::Map<const Vec<double, Rows>> a(a_col + Offset);
     // Unrolled so that every column of acc gets its own registers, also at -O2.
 #pragma GCC unroll 16
     for (int w = 0; w < W; ++w) acc.col(w) += a * B[w * ldb + l];
   }
-  for (int w = 0; w < W; ++w) Eigen::Map<Vec<double, R>>(C + w * ldc) = acc.col(w);
+  void store(double* C, int ldc) const {
+    for (int w = 0; w < W; ++w) Eigen::Map<Vec<double, Rows>>(C + w * ldc + Offset) = acc.col(w);
+  }
+};
+
+/// An empty piece (the remainder has no such digit).
+template <int Offset, int W>
+struct RowPiece<0, Offset, W> {
+  void zero() {}
+  void load(const double*, int) {}
+  void add(const double*, const double*, int, int) {}
+  void store(double*, int) const {}
+};
+
+/// C(0:R, 0:W) = A(0:R, 0:K) B(0:K, 0:W), or += if Accumulate; the block in registers.
+template <int R, int K, int W, bool Accumulate>
+inline void fixed_rows_product_block(const double* A, int lda, const double* B, int ldb, double* C,
+                                     int ldc) noexcept {
+  constexpr int R0 = R / kRowPacket * kRowPacket, rest = R % kRowPacket;
+  constexpr int R1 = rest & 4, R2 = rest & 2, R3 = rest & 1;
+  RowPiece<R0, 0, W> p0;
+  RowPiece<R1, R0, W> p1;
+  RowPiece<R2, R0 + R1, W> p2;
+  RowPiece<R3, R0 + R1 + R2, W> p3;
+  if constexpr (Accumulate) {
+    p0.load(C, ldc), p1.load(C, ldc), p2.load(C, ldc), p3.load(C, ldc);
+  } else {
+    p0.zero(), p1.zero(), p2.zero(), p3.zero();
+  }
+  for (int l = 0; l < K; ++l) {
+    const double* a = A + l * lda;
+    p0.add(a, B, ldb, l), p1.add(a, B, ldb, l), p2.add(a, B, ldb, l), p3.add(a, B, ldb, l);
+  }
+  p0.store(C, ldc), p1.store(C, ldc), p2.store(C, ldc), p3.store(C, ldc);
+}
+
+/// The column loop of both entry points: full register blocks, then single columns.
+template <int R, int K, int W, bool Accumulate>
+inline void fixed_rows_product_columns(const double* A, int lda, const double* B, int ldb, int cols, double* C,
+                                       int ldc) noexcept {
+  static_assert(R > 0 && K > 0 && W > 0, "fixed_rows_product: R, K and W must be positive");
+  int j = 0;
+  for (; j + W <= cols; j += W)
+    fixed_rows_product_block<R, K, W, Accumulate>(A, lda, B + j * ldb, ldb, C + j * ldc, ldc);
+  for (; j < cols; ++j) fixed_rows_product_block<R, K, 1, Accumulate>(A, lda, B + j * ldb, ldb, C + j * ldc, ldc);
 }
 
 /// C(0:R, j) = A(0:R, 0:K) B(0:K, j) for 0 ≤ j < cols, all column-major with
@@ -48,10 +104,15 @@ inline void fixed_rows_product_block(const double* A, int lda, const double* B, 
 template <int R, int K, int W = kFixedRowsBlock>
 inline void fixed_rows_product(const double* A, int lda, const double* B, int ldb, int cols, double* C,
                                int ldc) noexcept {
-  static_assert(R > 0 && K > 0 && W > 0, "fixed_rows_product: R, K and W must be positive");
-  int j = 0;
-  for (; j + W <= cols; j += W) fixed_rows_product_block<R, K, W>(A, lda, B + j * ldb, ldb, C + j * ldc, ldc);
-  for (; j < cols; ++j) fixed_rows_product_block<R, K, 1>(A, lda, B + j * ldb, ldb, C + j * ldc, ldc);
+  fixed_rows_product_columns<R, K, W, false>(A, lda, B, ldb, cols, C, ldc);
+}
+
+/// C(0:R, j) += A(0:R, 0:K) B(0:K, j) for 0 ≤ j < cols; otherwise as
+/// fixed_rows_product.
+template <int R, int K, int W = kFixedRowsBlock>
+inline void fixed_rows_product_add(const double* A, int lda, const double* B, int ldb, int cols, double* C,
+                                   int ldc) noexcept {
+  fixed_rows_product_columns<R, K, W, true>(A, lda, B, ldb, cols, C, ldc);
 }
 
 }  // namespace cotrack::detail
