@@ -10,7 +10,9 @@
 #include <cotrack/model/target.hpp>
 #include <cotrack/solve/sqp_rti.hpp>
 
+#include <cmath>
 #include <random>
+#include <vector>
 
 #include "check.hpp"
 
@@ -35,18 +37,32 @@ ReferenceWeights free_horizontal() {
 
 /// The condensed gradient after the first linearisation (forward-simulated plan,
 /// no gaps, Δx0 = 0) equals ½ ∇ of the nonlinear objective (J = Σ‖r‖², the QP
-/// models ½ J), by central differences in every input.
+/// models ½ J), by central differences in every input. With `obstacles` > 0,
+/// that many spheres 0.6 m around the first agent (inside radius + margin, so
+/// every obstacle row is active) add as many coupling rows per node and agent:
+/// 3 + 5 exercises the register-blocked coupling products, 3 + 14 the general
+/// product beyond their 16 rows.
 template <class TeamT, int N>
 void check_gradient(TeamT team, const typename TrackingNmpc<TeamT, ConstantPosition, N>::State& x0,
-                    PerceptionObjective objective, double tolerance) {
+                    PerceptionObjective objective, double tolerance, int obstacles = 0) {
   NmpcSettings settings;
   settings.perception = objective;
   settings.perception_weight = 1e3;
   settings.avoidance.weight = 10.0;
   settings.avoidance.agent_distance = 3.0;
+  settings.max_obstacles = obstacles;
   TrackingNmpc<TeamT, ConstantPosition, N> nmpc(team, ConstantPosition{}, settings);
   for (int a = 0; a < TeamT::size; ++a) nmpc.set_weights(a, free_horizontal());
   nmpc.set_static_target(Vec3<double>(0.3, -0.2, 0));
+  std::vector<SphereObstacle> spheres(static_cast<std::size_t>(obstacles));
+  for (int i = 0; i < obstacles; ++i) {
+    // Golden-angle spiral on the sphere of radius 0.6 m around the first agent.
+    const double z = 1.0 - (2.0 * i + 1.0) / obstacles, rho = std::sqrt(1.0 - z * z), phi = 2.39996 * i;
+    spheres[static_cast<std::size_t>(i)].center =
+        x0.template head<3>() + 0.6 * Vec3<double>(rho * std::cos(phi), rho * std::sin(phi), z);
+    spheres[static_cast<std::size_t>(i)].radius = 0.3;
+  }
+  CHECK(nmpc.set_obstacles(spheres.data(), obstacles));
   const Mat3<double> P0 = Vec3<double>(2e-3, 3e-3, 1e-2).asDiagonal();
   nmpc.step(x0, P0);
   const Eigen::VectorXd g = nmpc.condensed_gradient();
@@ -62,9 +78,11 @@ void check_gradient(TeamT team, const typename TrackingNmpc<TeamT, ConstantPosit
     const double fd = (nmpc.evaluate_cost(x0, P0, plus).total() - nmpc.evaluate_cost(x0, P0, minus).total()) / (2 * h);
     worst = std::max(worst, std::abs(0.5 * fd - g(j)) / std::max(1e-3, std::abs(g(j))));
   }
-  std::printf("gradient check (%s, %d agents): worst relative error %.2e, |g| = %.3e\n", to_string(objective),
-              TeamT::size, worst, g.norm());
+  const double avoidance = nmpc.evaluate_cost(x0, P0, inputs).avoidance;
+  std::printf("gradient check (%s, %d agents, %d obstacles): worst relative error %.2e, |g| = %.3e, avoidance cost %.3e\n",
+              to_string(objective), TeamT::size, obstacles, worst, g.norm(), avoidance);
   CHECK(g.norm() > 1e-6);  // something to compare
+  if (obstacles > 0) CHECK(avoidance > 0);  // the obstacle rows are active
   CHECK(worst < tolerance);
 }
 
@@ -252,6 +270,8 @@ int main() {
   check_gradient<Solo, 20>(Solo(quad), x1, PerceptionObjective::TraceP, 2e-4);
   check_gradient<Solo, 20>(Solo(quad), x1, PerceptionObjective::DeterminantP, 2e-4);
   check_gradient<Solo, 20>(Solo(quad), x1, PerceptionObjective::TraceR, 2e-4);
+  check_gradient<Solo, 20>(Solo(quad), x1, PerceptionObjective::TraceR, 2e-4, 5);
+  check_gradient<Solo, 20>(Solo(quad), x1, PerceptionObjective::TraceP, 2e-4, 14);
 
   Duo duo(quad, quad);
   Vec<double, 34> x2 = duo.hover_state({Vec3<double>(0.9, -0.4, 1.8), Vec3<double>(-0.6, 0.7, 2.1)});

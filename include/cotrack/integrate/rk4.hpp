@@ -136,6 +136,18 @@ class Rk4 {
   // ∂(·)/∂[x; u], nx x (nx + nu).
   using Sensitivity = Mat<double, nx, nx + nu>;
 
+  // A fixed-size matrix's storage as one run-time-length array. Eigen vectorises
+  // a fixed size only when a packet divides it (17 x 21 = 357 does not), a
+  // run-time length in full packets with a scalar tail.
+  template <class Matrix>
+  static Eigen::Map<Eigen::ArrayXd> flat(Matrix& m) {
+    return {m.data(), m.size()};
+  }
+  template <class Matrix>
+  static Eigen::Map<const Eigen::ArrayXd> flat(const Matrix& m) {
+    return {m.data(), m.size()};
+  }
+
   // One RK4 step of size h; `J` receives ∂x⁺/∂[x; u]. The stage derivatives
   // alternate between two buffers and are accumulated straight into J with the
   // RK4 weights, so no stage is copied.
@@ -147,16 +159,16 @@ class Rk4 {
     auto stage = [&](int i, const State& xs, double ch, double weight) {
       const Linearization<nx, nu> lin = linearize(xs, u);
       Sensitivity& Di = D[i % 2];
-      Di.template leftCols<nx>() = lin.A;
-      Di.template rightCols<nu>() = lin.B;
+      flat(Di).head(nx * nx) = flat(lin.A);
+      flat(Di).tail(nx * nu) = flat(lin.B);
       if (i > 0) {
         const Sensitivity& D_prev = D[(i + 1) % 2];
         if constexpr (StructuredJacobian<M>) model.add_jacobian_product(lin.A, ch, D_prev, Di);
         else Di.noalias() += (ch * lin.A) * D_prev;
-        J += (weight * h / 6.0) * Di;
+        flat(J) += (weight * h / 6.0) * flat(Di);
         k_sum += weight * lin.f;
       } else {
-        J = (h / 6.0) * Di;
+        flat(J) = (h / 6.0) * flat(Di);
         k_sum = lin.f;
       }
       return lin.f;

@@ -23,6 +23,7 @@
 #include <limits>
 #include <memory>
 #include <tuple>
+#include <type_traits>
 
 #include "cotrack/estimate/kalman_bucy.hpp"
 #include "cotrack/math/fixed_cholesky.hpp"
@@ -967,14 +968,29 @@ class TrackingNmpc {
         auto& a = std::get<I>(w.agents);
         // One product over all inputs j < k, then scattered into the team's columns.
         auto rows_k = a.coupling_rows.leftCols(A::nu * k);
-        rows_k.noalias() = w.coupling_p.middleRows(row0, rows_per_node_) * a.condensing.gamma_p_row(k);
+        const auto Jp = w.coupling_p.middleRows(row0, rows_per_node_);
+        const auto Gp = a.condensing.gamma_p_row(k);
         // The pose columns only: position rows for avoidance, attitude too for TraceR.
         const auto Jz = a.coupling_z.middleRows(row0, rows_per_node_);
         const auto G = a.condensing.gamma_row(k);
+        // rows_k (+)= J·Γ for J with a run-time row count: the register-blocked
+        // kernel for up to 16 rows, Eigen's product beyond.
+        const auto add_product = [&](const auto& J, const auto& Gamma, auto accumulate) {
+          constexpr int depth = std::decay_t<decltype(J)>::ColsAtCompileTime;
+          constexpr bool add = decltype(accumulate)::value;
+          const bool done = detail::dynamic_rows_product<depth, add>(
+              rows_per_node_, J.data(), static_cast<int>(J.outerStride()), Gamma.data(),
+              static_cast<int>(Gamma.outerStride()), static_cast<int>(rows_k.cols()), rows_k.data(),
+              static_cast<int>(rows_k.outerStride()));
+          if (done) return;
+          if constexpr (add) rows_k.noalias() += J * Gamma;
+          else rows_k.noalias() = J * Gamma;
+        };
+        add_product(Jp, Gp, std::false_type{});
         if (settings_.avoidance.weight > 0 || settings_.perception == PerceptionObjective::TraceR)
-          rows_k.noalias() += Jz.template leftCols<3>() * G.template middleRows<3>(A::ip);
+          add_product(Jz.template leftCols<3>(), G.template middleRows<3>(A::ip), std::true_type{});
         if (settings_.perception == PerceptionObjective::TraceR)
-          rows_k.noalias() += Jz.template rightCols<4>() * G.template middleRows<4>(A::iq);
+          add_product(Jz.template rightCols<4>(), G.template middleRows<4>(A::iq), std::true_type{});
         for (int j = 0; j < k; ++j)
           coupling_rows_.middleRows(row0, rows_per_node_).template middleCols<A::nu>(j * nu + off) =
               rows_k.template middleCols<A::nu>(A::nu * j);

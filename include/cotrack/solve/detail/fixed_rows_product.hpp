@@ -115,4 +115,21 @@ inline void fixed_rows_product_add(const double* A, int lda, const double* B, in
   fixed_rows_product_columns<R, K, W, true>(A, lda, B, ldb, cols, C, ldc);
 }
 
+/// fixed_rows_product (or _add if Accumulate) for a row count known only at run
+/// time, 1 ≤ rows ≤ MaxR: one instantiation per count. Returns false, writing
+/// nothing, for any other count (the caller falls back to a general product).
+template <int K, bool Accumulate, int MaxR = 16, int R = 1>
+inline bool dynamic_rows_product(int rows, const double* A, int lda, const double* B, int ldb, int cols, double* C,
+                                 int ldc) noexcept {
+  if (rows == R) {
+    fixed_rows_product_columns<R, K, kFixedRowsBlock, Accumulate>(A, lda, B, ldb, cols, C, ldc);
+    return true;
+  }
+  if constexpr (R < MaxR) {
+    return dynamic_rows_product<K, Accumulate, MaxR, R + 1>(rows, A, lda, B, ldb, cols, C, ldc);
+  } else {
+    return false;
+  }
+}
+
 }  // namespace cotrack::detail
