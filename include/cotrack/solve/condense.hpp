@@ -21,10 +21,11 @@
 // per-agent products (Γ, Γ_P, the cost-to-go and H's block rows) have
 // compile-time row counts and go through a register-blocked kernel
 // (solve/detail/fixed_rows_product.hpp), which has no packing overhead at these
-// sizes; it made sensitivities and add_hessian 1.5x and 2x as fast as Eigen's
-// GEMM did. The coupling rows, whose number is known at run time only, and the
-// rank update stay with Eigen, whose blocking buffers stay on the stack at
-// these sizes (the allocation tests check).
+// sizes: sensitivities and add_hessian run 1.7x and 2.1-2.5x as fast as with
+// Eigen's GEMM (quadrotor, N = 20, -O3 -march=native). The coupling rows, whose
+// count is known at run time only, reach the kernel through a switch over 1-16
+// rows (TrackingNmpc::condense); the rank update stays with Eigen, whose
+// blocking buffers stay on the stack at these sizes (the allocation tests check).
 
 #include <algorithm>
 #include <array>
