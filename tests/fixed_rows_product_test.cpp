@@ -1,13 +1,16 @@
 // Specification of solve/detail/fixed_rows_product.hpp, the register-blocked
-// product behind condensing's Γ recursion, against Eigen's product:
-// - for the quadrotor's shape (16 x 17) and others (13 x 17, 6 x 6, 1 x 3), every
+// product behind condensing's per-agent recursions, against Eigen's product:
+// - for the quadrotor's shapes (16 x 17, 17 x 13, 4 x 17, 6 x 6) and others
+//   (13 x 17, 7 x 5, 1 x 3: every split of an odd row count into packets), every
 //   column count from 0 to 2W + 3 and the horizon's 76, and the register blocks
 //   W = 1, 3 and 8 (the three builds' choices) as well as this build's default:
 //   C = A B to 1e-15 of ‖A‖‖B‖, and fixed_rows_product_add's C += A B to 1e-15
 //   of ‖A‖‖B‖ + ‖C‖ from a random C;
 // - with leading dimensions larger than the blocks: rows of C from R on and its
 //   columns from `cols` on keep their contents (NaN sentinels stay NaN, and
-//   NaN in A's or B's unused rows and columns does not leak in).
+//   NaN in A's or B's unused rows and columns does not leak in);
+// - dynamic_rows_product, the run-time row count's switch, takes 1 to 16 rows
+//   and refuses 0, 17 and 18 without writing.
 #include <cotrack/solve/detail/fixed_rows_product.hpp>
 
 #include <cmath>
@@ -75,6 +78,30 @@ void check_shape() {
   check_all_column_counts<R, K, 8>();
   check_all_column_counts<R, K, detail::kFixedRowsBlock>();
 }
+/// dynamic_rows_product<K> for every row count 0..18: rows 1..16 as the fixed
+/// kernel (C = A B, or C += A B), any other count refused with C untouched.
+template <int K, bool Accumulate>
+void check_dynamic_rows() {
+  constexpr int cols = 11, lda = 20;
+  for (int rows = 0; rows <= 18; ++rows) {
+    Eigen::MatrixXd A = Eigen::MatrixXd::Constant(lda, K, kNan);
+    A.topRows(rows) = random_matrix(rows, K);
+    const Eigen::MatrixXd B = random_matrix(K, cols);
+    Eigen::MatrixXd C = Eigen::MatrixXd::Constant(lda, cols, kNan);
+    C.topRows(rows) = random_matrix(rows, cols);
+    const Eigen::MatrixXd before = C;
+    const bool done = detail::dynamic_rows_product<K, Accumulate>(rows, A.data(), lda, B.data(), K, cols, C.data(), lda);
+    CHECK(done == (rows >= 1 && rows <= 16));
+    if (!done) {
+      CHECK(C.topRows(rows) == before.topRows(rows));
+      continue;
+    }
+    Eigen::MatrixXd expected = A.topRows(rows) * B;
+    if (Accumulate) expected += before.topRows(rows);
+    CHECK((C.topRows(rows) - expected).norm() <= 1e-15 * (1.0 + A.topRows(rows).norm() * B.norm() + before.topRows(rows).norm()));
+    CHECK(C.bottomRows(lda - rows).array().isNaN().all());
+  }
+}
 }  // namespace
 
 int main() {
@@ -85,6 +112,8 @@ int main() {
   check_shape<7, 5>();
   check_shape<6, 6>();
   check_shape<1, 3>();
+  check_dynamic_rows<6, false>();
+  check_dynamic_rows<3, true>();
   std::printf("register block of this build: %d columns\n", detail::kFixedRowsBlock);
   return cotrack_test::report("fixed_rows_product");
 }

@@ -2,7 +2,8 @@
 // C = A B (or C += A B) for a small compile-time number of rows R and depth K
 // and a run-time number of columns, on raw column-major storage: the per-agent
 // products of condensing (solve/condense.hpp), such as Γ(k+1, ·) = A_k Γ(k, ·),
-// 16 x 17 times 17 x 4k for a quadrotor, or the cost-to-go's 17 x 13 times 13 x 13. Eigen sends these shapes to its general GEMM, whose packing costs
+// 16 x 17 times 17 x 4k for a quadrotor, or the cost-to-go's 17 x 13 times
+// 13 x 13. Eigen sends these shapes to its general GEMM, whose packing costs
 // about as much as the multiply-adds at this size. Here a block of W columns of
 // C stays in vector registers while A's columns stream from L1, so each load of
 // A serves W multiply-adds.
