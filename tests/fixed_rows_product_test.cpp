@@ -90,7 +90,8 @@ void check_dynamic_rows() {
     Eigen::MatrixXd C = Eigen::MatrixXd::Constant(lda, cols, kNan);
     C.topRows(rows) = random_matrix(rows, cols);
     const Eigen::MatrixXd before = C;
-    const bool done = detail::dynamic_rows_product<K, Accumulate>(rows, A.data(), lda, B.data(), K, cols, C.data(), lda);
+    const bool done =
+        detail::dynamic_rows_product<K, Accumulate>(rows, A.data(), lda, B.data(), K, cols, C.data(), lda);
     CHECK(done == (rows >= 1 && rows <= 16));
     if (!done) {
       CHECK(C.topRows(rows) == before.topRows(rows));
@@ -98,7 +99,8 @@ void check_dynamic_rows() {
     }
     Eigen::MatrixXd expected = A.topRows(rows) * B;
     if (Accumulate) expected += before.topRows(rows);
-    CHECK((C.topRows(rows) - expected).norm() <= 1e-15 * (1.0 + A.topRows(rows).norm() * B.norm() + before.topRows(rows).norm()));
+    const double scale = 1.0 + A.topRows(rows).norm() * B.norm() + before.topRows(rows).norm();
+    CHECK((C.topRows(rows) - expected).norm() <= 1e-15 * scale);
     CHECK(C.bottomRows(lda - rows).array().isNaN().all());
   }
 }

@@ -39,7 +39,7 @@ ReferenceWeights free_horizontal() {
 /// no gaps, Δx0 = 0) equals ½ ∇ of the nonlinear objective (J = Σ‖r‖², the QP
 /// models ½ J), by central differences in every input. With `obstacles` > 0,
 /// that many spheres 0.6 m around the first agent (inside radius + margin, so
-/// every obstacle row is active) add as many coupling rows per node and agent:
+/// every obstacle row starts active) add as many coupling rows per node and agent:
 /// 3 + 5 exercises the register-blocked coupling products, 3 + 14 the general
 /// product beyond their 16 rows.
 template <class TeamT, int N>
@@ -79,7 +79,8 @@ void check_gradient(TeamT team, const typename TrackingNmpc<TeamT, ConstantPosit
     worst = std::max(worst, std::abs(0.5 * fd - g(j)) / std::max(1e-3, std::abs(g(j))));
   }
   const double avoidance = nmpc.evaluate_cost(x0, P0, inputs).avoidance;
-  std::printf("gradient check (%s, %d agents, %d obstacles): worst relative error %.2e, |g| = %.3e, avoidance cost %.3e\n",
+  std::printf("gradient check (%s, %d agents, %d obstacles): worst relative error %.2e, |g| = %.3e, "
+              "avoidance cost %.3e\n",
               to_string(objective), TeamT::size, obstacles, worst, g.norm(), avoidance);
   CHECK(g.norm() > 1e-6);  // something to compare
   if (obstacles > 0) CHECK(avoidance > 0);  // the obstacle rows are active
