@@ -10,7 +10,8 @@
 //   columns from `cols` on keep their contents (NaN sentinels stay NaN, and
 //   NaN in A's or B's unused rows and columns does not leak in);
 // - dynamic_rows_product, the run-time row count's switch, takes 1 to 16 rows
-//   and refuses 0, 17 and 18 without writing.
+//   and refuses 0, 17 and 18 without writing; with K = kRunTimeDepth it takes
+//   the depth at run time (1 to 40 here).
 #include <cotrack/solve/detail/fixed_rows_product.hpp>
 
 #include <cmath>
@@ -104,6 +105,25 @@ void check_dynamic_rows() {
     CHECK(C.bottomRows(lda - rows).array().isNaN().all());
   }
 }
+/// dynamic_rows_product<kRunTimeDepth> for depths 1..40: as Eigen's product.
+template <bool Accumulate>
+void check_run_time_depth() {
+  constexpr int cols = 13, lda = 9;
+  for (int depth : {1, 2, 5, 17, 40}) {
+    for (int rows : {1, 3, 8, 9}) {
+      const Eigen::MatrixXd A = random_matrix(lda, depth), B = random_matrix(depth, cols);
+      Eigen::MatrixXd C = random_matrix(lda, cols);
+      const Eigen::MatrixXd before = C;
+      CHECK((detail::dynamic_rows_product<detail::kRunTimeDepth, Accumulate>(rows, A.data(), lda, B.data(), depth,
+                                                                            cols, C.data(), lda, depth)));
+      Eigen::MatrixXd expected = A.topRows(rows) * B;
+      if (Accumulate) expected += before.topRows(rows);
+      const double scale = 1.0 + A.topRows(rows).norm() * B.norm() + before.topRows(rows).norm();
+      CHECK((C.topRows(rows) - expected).norm() <= 1e-15 * scale);
+      CHECK(C.bottomRows(lda - rows) == before.bottomRows(lda - rows));
+    }
+  }
+}
 }  // namespace
 
 int main() {
@@ -116,6 +136,8 @@ int main() {
   check_shape<1, 3>();
   check_dynamic_rows<6, false>();
   check_dynamic_rows<3, true>();
+  check_run_time_depth<false>();
+  check_run_time_depth<true>();
   std::printf("register block of this build: %d columns\n", detail::kFixedRowsBlock);
   return cotrack_test::report("fixed_rows_product");
 }

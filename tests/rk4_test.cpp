@@ -6,7 +6,9 @@
 //   inertia) the sensitivities match central finite differences of the RK4 map,
 //   the analytic-Jacobian path equals the AD path, and both equal AD of the
 //   whole map (step_generic on Duals);
-// - the same on the thesis quadrotor (analytic linearize() path vs AD path);
+// - the same on the thesis quadrotor: the analytic path (linearize(), the sparse
+//   product, and FreeTranslation's known p and v columns) equals the dense AD
+//   path, with one substep and with three;
 // - substeps chain correctly; an autonomous (nu = 0) model works;
 // - the quaternion-norm drift over a 1 s horizon at 50 ms is measured and bounded
 //   (RK4 does not renormalise, by design);
@@ -105,6 +107,7 @@ struct QuadrotorAD {
   }
 };
 static_assert(!AnalyticallyLinearizable<QuadrotorAD> && AnalyticallyLinearizable<Multirotor<4>>);
+static_assert(!FreeTranslation<QuadrotorAD> && FreeTranslation<Multirotor<4>> && StructuredJacobian<Multirotor<4>>);
 
 }  // namespace
 
@@ -242,8 +245,8 @@ void test_rigid_body_sensitivities() {
 void test_quadrotor_sensitivities() {
   constexpr int nx = Multirotor<4>::nx;
   const Multirotor<4> quad = presets::thesis_quadrotor();
-  const Rk4<Multirotor<4>> an(quad);
-  const Rk4<QuadrotorAD> ad(QuadrotorAD{quad});
+  const Rk4<Multirotor<4>> an(quad), an3(quad, 3);
+  const Rk4<QuadrotorAD> ad(QuadrotorAD{quad}), ad3(QuadrotorAD{quad}, 3);
   std::mt19937 rng(17);
   std::normal_distribution<double> n(0.0, 1.0);
   for (int trial = 0; trial < 5; ++trial) {
@@ -265,6 +268,9 @@ void test_quadrotor_sensitivities() {
     const auto map_u = [&](const Vec<double, 4>& uu) { return an.step(x, uu, dt); };
     CHECK(cotrack_test::max_fd_error(map_x, x, dx_an, 1e-6) < 1e-7);
     CHECK(cotrack_test::max_fd_error(map_u, u, du_an, 1e-6) < 1e-7);
+    CHECK_MATRIX_NEAR(an3.step(x, u, dt, dx_an, du_an), ad3.step(x, u, dt, dx_ad, du_ad), 1e-13);
+    CHECK_MATRIX_NEAR(dx_an, dx_ad, 1e-11);
+    CHECK_MATRIX_NEAR(du_an, du_ad, 1e-11);
   }
 }
 

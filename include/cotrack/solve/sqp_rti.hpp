@@ -24,6 +24,7 @@
 #include <memory>
 #include <tuple>
 #include <type_traits>
+#include <vector>
 
 #include "cotrack/estimate/kalman_bucy.hpp"
 #include "cotrack/math/fixed_cholesky.hpp"
@@ -33,6 +34,7 @@
 #include "cotrack/ocp/team.hpp"
 #include "cotrack/solve/active_set_qp.hpp"
 #include "cotrack/solve/condense.hpp"
+#include "cotrack/solve/detail/dense_cholesky.hpp"
 
 namespace cotrack {
 
@@ -200,6 +202,7 @@ class TrackingNmpc {
     prepare_workspace(*ws_);
     coupling_rows_.setZero((N + 1) * rows_per_node_, num_variables);
     active_rows_.setZero(kRankUpdateNodes * rows_per_node_, num_variables);
+    active_index_.assign(static_cast<std::size_t>(kRankUpdateNodes * rows_per_node_), 0);
     obstacles_.assign(static_cast<std::size_t>(settings.max_obstacles), SphereObstacle{});
     H_.setZero(qp_variables_, qp_variables_);
     g_.setZero(qp_variables_);
@@ -1003,20 +1006,33 @@ class TrackingNmpc {
     // of some multiplications by zero. Avoidance rows are zero while their hinge
     // is inactive (agents far apart, no obstacle near) and are left out: a row is
     // zero where its Jacobian in p and in every pose is, which is np + 7K numbers
-    // to look at instead of the k·nu of the condensed row.
-    int active = 0;
-    for (int k = 1; k <= N; ++k) {
-      const int group_end = std::min(N, (k + kRankUpdateNodes - 1) / kRankUpdateNodes * kRankUpdateNodes);
-      const int cols = group_end * nu;
-      const int row0 = k * rows_per_node_;
-      const auto node_rows = coupling_rows_.middleRows(row0, rows_per_node_).leftCols(cols);
-      for (int r = 0; r < rows_per_node_; ++r)
-        if (coupling_jacobian_nonzero(w, row0 + r)) active_rows_.row(active++).head(cols) = node_rows.row(r);
-      if (k == group_end && active > 0) {
-        H_.topLeftCorner(cols, cols).template selfadjointView<Eigen::Lower>().rankUpdate(
-            active_rows_.topLeftCorner(active, cols).transpose());
-        active = 0;
+    // to look at instead of the k·nu of the condensed row. A group whose rows are
+    // all active (perception alone) is used in place; else its active rows are
+    // gathered first.
+    for (int first = 1; first <= N;) {
+      const int last = std::min(N, (first + kRankUpdateNodes - 1) / kRankUpdateNodes * kRankUpdateNodes);
+      const int cols = last * nu;
+      const int row0 = first * rows_per_node_, rows = (last - first + 1) * rows_per_node_;
+      int active = 0;
+      for (int r = row0; r < row0 + rows; ++r)
+        if (coupling_jacobian_nonzero(w, r)) active_index_[static_cast<std::size_t>(active++)] = r;
+      const RowMajorMatrix* source = &coupling_rows_;
+      int source_row = row0;
+      if (active < rows) {
+        for (int i = 0; i < active; ++i)
+          active_rows_.row(i).head(cols) = coupling_rows_.row(active_index_[static_cast<std::size_t>(i)]).head(cols);
+        source = &active_rows_;
+        source_row = 0;
       }
+      // H += RᵀR for the group's rows R (active × cols): Rᵀ is column-major.
+      const bool done = active == 0 || detail::lower_outer_product_update<detail::kRunTimeDepth, true>(
+                                           source->data() + source_row * source->outerStride(),
+                                           static_cast<int>(source->outerStride()),
+                                           cols, H_.data(), static_cast<int>(H_.outerStride()), active);
+      if (!done)
+        H_.topLeftCorner(cols, cols).template selfadjointView<Eigen::Lower>().rankUpdate(
+            source->block(source_row, 0, active, cols).transpose());
+      first = last + 1;
     }
     if (distance_rows_per_node_ > 0) {
       H_(num_variables, num_variables) = settings_.distance_constraints.violation_weight;
@@ -1374,8 +1390,12 @@ class TrackingNmpc {
   std::vector<SphereObstacle> obstacles_;
   std::vector<DistanceLinearization> distance_lin_;  // per distance row, at the plan
   int num_obstacles_ = 0;
-  Eigen::MatrixXd coupling_rows_;     // condensed: wrt Δu
-  Eigen::MatrixXd active_rows_;       // a group of nodes' non-zero coupling rows, gathered for the update of H
+  // Row-major, so that a group of rows is, transposed, the column-major factor
+  // of H's rank update (detail::lower_outer_product_update).
+  using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  RowMajorMatrix coupling_rows_;  // condensed: wrt Δu
+  RowMajorMatrix active_rows_;    // a group of nodes' non-zero coupling rows, gathered for the update of H
+  std::vector<int> active_index_;     // their rows in coupling_rows_
   // Nodes per rank update of H (see condense()), measured at N = 20 with
   // -O3 -march=native: per node was 3 % slower than five for one and for four
   // agents; twenty tied with five for one agent and was 50 % slower for four;

@@ -66,10 +66,13 @@ struct RowPiece<0, Offset, W> {
   void store(double*, int) const {}
 };
 
+/// A depth K of 0 stands for a depth known only at run time (the `depth` argument).
+inline constexpr int kRunTimeDepth = 0;
+
 /// C(0:R, 0:W) = A(0:R, 0:K) B(0:K, 0:W), or += if Accumulate; the block in registers.
 template <int R, int K, int W, bool Accumulate>
-inline void fixed_rows_product_block(const double* A, int lda, const double* B, int ldb, double* C,
-                                     int ldc) noexcept {
+inline void fixed_rows_product_block(const double* A, int lda, const double* B, int ldb, double* C, int ldc,
+                                     int depth) noexcept {
   constexpr int R0 = R / kRowPacket * kRowPacket, rest = R % kRowPacket;
   constexpr int R1 = rest & 4, R2 = rest & 2, R3 = rest & 1;
   RowPiece<R0, 0, W> p0;
@@ -81,7 +84,8 @@ inline void fixed_rows_product_block(const double* A, int lda, const double* B, 
   } else {
     p0.zero(), p1.zero(), p2.zero(), p3.zero();
   }
-  for (int l = 0; l < K; ++l) {
+  const int k_end = K == kRunTimeDepth ? depth : K;
+  for (int l = 0; l < k_end; ++l) {
     const double* a = A + l * lda;
     p0.add(a, B, ldb, l), p1.add(a, B, ldb, l), p2.add(a, B, ldb, l), p3.add(a, B, ldb, l);
   }
@@ -91,12 +95,13 @@ inline void fixed_rows_product_block(const double* A, int lda, const double* B, 
 /// The column loop of both entry points: full register blocks, then single columns.
 template <int R, int K, int W, bool Accumulate>
 inline void fixed_rows_product_columns(const double* A, int lda, const double* B, int ldb, int cols, double* C,
-                                       int ldc) noexcept {
-  static_assert(R > 0 && K > 0 && W > 0, "fixed_rows_product: R, K and W must be positive");
+                                       int ldc, int depth = K) noexcept {
+  static_assert(R > 0 && K >= 0 && W > 0, "fixed_rows_product: R and W must be positive, K not negative");
   int j = 0;
   for (; j + W <= cols; j += W)
-    fixed_rows_product_block<R, K, W, Accumulate>(A, lda, B + j * ldb, ldb, C + j * ldc, ldc);
-  for (; j < cols; ++j) fixed_rows_product_block<R, K, 1, Accumulate>(A, lda, B + j * ldb, ldb, C + j * ldc, ldc);
+    fixed_rows_product_block<R, K, W, Accumulate>(A, lda, B + j * ldb, ldb, C + j * ldc, ldc, depth);
+  for (; j < cols; ++j)
+    fixed_rows_product_block<R, K, 1, Accumulate>(A, lda, B + j * ldb, ldb, C + j * ldc, ldc, depth);
 }
 
 /// C(0:R, j) = A(0:R, 0:K) B(0:K, j) for 0 ≤ j < cols, all column-major with
@@ -119,15 +124,16 @@ inline void fixed_rows_product_add(const double* A, int lda, const double* B, in
 /// fixed_rows_product (or _add if Accumulate) for a row count known only at run
 /// time, 1 ≤ rows ≤ MaxR: one instantiation per count. Returns false, writing
 /// nothing, for any other count (the caller falls back to a general product).
+/// K = kRunTimeDepth takes the depth from `depth`.
 template <int K, bool Accumulate, int MaxR = 16, int R = 1>
 inline bool dynamic_rows_product(int rows, const double* A, int lda, const double* B, int ldb, int cols, double* C,
-                                 int ldc) noexcept {
+                                 int ldc, int depth = K) noexcept {
   if (rows == R) {
-    fixed_rows_product_columns<R, K, kFixedRowsBlock, Accumulate>(A, lda, B, ldb, cols, C, ldc);
+    fixed_rows_product_columns<R, K, kFixedRowsBlock, Accumulate>(A, lda, B, ldb, cols, C, ldc, depth);
     return true;
   }
   if constexpr (R < MaxR) {
-    return dynamic_rows_product<K, Accumulate, MaxR, R + 1>(rows, A, lda, B, ldb, cols, C, ldc);
+    return dynamic_rows_product<K, Accumulate, MaxR, R + 1>(rows, A, lda, B, ldb, cols, C, ldc, depth);
   } else {
     return false;
   }
