@@ -136,10 +136,10 @@ void check_coupled_step_sensitivities() {
   const Mat<double, 21, 17> Jp1 = J.block<21, 17>(Duo::nx, 17);
   const Mat<double, 21, 4> Jpu1 = J.block<21, 4>(Duo::nx, Duo::nx + 4);
   CHECK_MATRIX_NEAR(r.P_p, Jpp, 1e-6);
-  CHECK_MATRIX_NEAR(b0.P_x, Jp0, 1e-7);
-  CHECK_MATRIX_NEAR(b1.P_x, Jp1, 1e-7);
+  CHECK_MATRIX_NEAR(b0.P_x(), Jp0, 1e-7);
+  CHECK_MATRIX_NEAR(b1.P_x(), Jp1, 1e-7);
   CHECK_MATRIX_NEAR(b1.P_u, Jpu1, 1e-9);
-  CHECK(b0.P_x.norm() > 1e-6);  // the camera information does couple
+  CHECK(b0.P_x().norm() > 1e-6);  // the camera information does couple
 
   // ∂p+/∂z+ for agent 1's end pose z+ = (p, q), which condensing uses: difference
   // the implicit covariance step alone in that pose.

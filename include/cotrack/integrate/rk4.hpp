@@ -162,6 +162,9 @@ class Rk4 {
     int c = 0;
     for (int j = 0; j < nx + nu; ++j) {
       if constexpr (kFreeTranslation) {
+        static_assert(M::ip >= 0 && M::iv >= 0 && M::ip + 3 <= nx && M::iv + 3 <= nx &&
+                          (M::ip + 3 <= M::iv || M::iv + 3 <= M::ip),
+                      "FreeTranslation: p and v must be disjoint 3-vectors inside the state");
         const bool in_p = j >= M::ip && j < M::ip + 3, in_v = j >= M::iv && j < M::iv + 3;
         if (in_p || in_v) continue;
       }

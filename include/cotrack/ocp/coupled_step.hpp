@@ -310,10 +310,18 @@ struct AgentStepBlocks {
   Vec<double, A::nx> x_next;
   Mat<double, A::nx, A::nx> A_x;   ///< ∂x_a+/∂x_a
   Mat<double, A::nx, A::nu> B_u;   ///< ∂x_a+/∂u_a
-  Mat<double, NP, A::nx> P_x;      ///< ∂p+/∂x_a
   Mat<double, NP, A::nu> P_u;      ///< ∂p+/∂u_a
-  Mat<double, NP, 7> P_z;          ///< ∂p+/∂z_a+, z_a+ = (p, q) at the interval's end: P_x = P_z ∂z_a+/∂x_a
+  Mat<double, NP, 7> P_z;          ///< ∂p+/∂z_a+, z_a+ = (p, q) at the interval's end
   InformationJacobian end_information;  ///< this agent's W and dW/dz at the interval's end
+
+  /// ∂p+/∂x_a = P_z ∂z_a+/∂x_a, formed on request: the NMPC needs only its
+  /// products with vectors, P_z times the pose rows of A_x v.
+  Mat<double, NP, A::nx> P_x() const {
+    Mat<double, NP, A::nx> out;
+    out.noalias() = P_z.template leftCols<3>() * A_x.template middleRows<3>(A::ip);
+    out.noalias() += P_z.template rightCols<4>() * A_x.template middleRows<4>(A::iq);
+    return out;
+  }
 };
 
 /// Outcome of the implicit covariance step.
@@ -372,8 +380,6 @@ class CoupledStep {
       using A = Agent<I>;
       auto& b = std::get<I>(out.agents);
       b.P_z.noalias() = dX_dW.lazyProduct(b.end_information.dW_dz);
-      b.P_x.noalias() = b.P_z.template leftCols<3>().lazyProduct(b.A_x.template middleRows<3>(A::ip));
-      b.P_x.noalias() += b.P_z.template rightCols<4>().lazyProduct(b.A_x.template middleRows<4>(A::iq));
       b.P_u.noalias() = b.P_z.template leftCols<3>().lazyProduct(b.B_u.template middleRows<3>(A::ip));
       b.P_u.noalias() += b.P_z.template rightCols<4>().lazyProduct(b.B_u.template middleRows<4>(A::iq));
     });

@@ -502,11 +502,6 @@ class TrackingNmpc {
   template <class A>
   struct AgentWork {
     static constexpr int ax = A::nx, au = A::nu;
-    std::array<Mat<double, ax, ax>, N> A_x;
-    std::array<Mat<double, ax, au>, N> B_u;
-    std::array<Mat<double, np, ax>, N> P_x;
-    std::array<Mat<double, np, au>, N> P_u;
-    std::array<Mat<double, np, 7>, N> P_z;
     std::array<Vec<double, ax>, N> defect;
     std::array<Mat<double, ax, ax>, N + 1> Q;      // J_refᵀ J_ref
     std::array<Vec<double, ax>, N + 1> q;          // J_refᵀ r_ref
@@ -535,11 +530,11 @@ class TrackingNmpc {
     std::array<State, N + 1> x;
     std::array<Vec<double, np>, N + 1> p;
     std::array<Input, N> u;
-    std::array<Mat<double, np, np>, N> P_p;
     std::array<Vec<double, np>, N> p_defect;
     std::array<Vec<double, np>, N + 1> zp;
     AgentTuple agents;
-    typename Step::Result step;
+    std::array<typename Step::Result, N> nodes;  // the linearisation: every interval's blocks
+    typename Step::Result step;                  // a forward simulation's scratch
     Eigen::VectorXd coupling_r;     // coupling residual values, (N+1)·rows_per_node
     Eigen::Matrix<double, Eigen::Dynamic, np> coupling_p;  // their Jacobian wrt the packed covariance
     std::array<std::array<double, K>, N + 1> reference_cost{};
@@ -678,21 +673,16 @@ class TrackingNmpc {
     const auto t0 = Clock::now();
     Workspace& w = *ws_;
     for (int k = 0; k < N; ++k) {
-      Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, w.step, &w.p[k + 1]);
-      w.P_p[k] = w.step.P_p;
-      w.p_defect[k] = w.step.p_next - w.p[k + 1];
+      auto& node = w.nodes[static_cast<std::size_t>(k)];
+      Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, node, &w.p[k + 1]);
+      w.p_defect[k] = node.p_next - w.p[k + 1];
       TeamT::for_each_agent([&](auto I) {
         using A = Agent<I>;
         auto& a = std::get<I>(w.agents);
-        const auto& b = std::get<I>(w.step.agents);
-        a.A_x[k] = b.A_x;
-        a.B_u[k] = b.B_u;
-        a.P_x[k] = b.P_x;
-        a.P_u[k] = b.P_u;
-        a.P_z[k] = b.P_z;
+        const auto& b = std::get<I>(node.agents);
         a.defect[k] = b.x_next - w.x[k + 1].template segment<A::nx>(TeamT::template x_offset<I>);
       });
-      if (w.step.status != CovarianceStepStatus::Converged) return NmpcStatus::NumericalFailure;
+      if (node.status != CovarianceStepStatus::Converged) return NmpcStatus::NumericalFailure;
     }
     node_costs(w);
     cost_ = current_cost(w);
@@ -946,8 +936,11 @@ class TrackingNmpc {
       constexpr int au = A::nu;
       constexpr int off = TeamT::template u_offset<I>;
       auto& a = std::get<I>(w.agents);
-      a.condensing.template sensitivities<A::ip, A::iq, A::ig>(a.A_x, a.B_u, a.P_z, a.P_u, w.P_p);
-      a.condensing.template add_hessian<A::ig>(a.A_x, a.B_u, a.Q, nu, off, H_);
+      const auto A_x = node_blocks<I>(w, &Blocks<I>::A_x);
+      const auto B_u = node_blocks<I>(w, &Blocks<I>::B_u);
+      a.condensing.template sensitivities<A::ip, A::iq, A::ig>(A_x, B_u, node_blocks<I>(w, &Blocks<I>::P_z),
+                                                               node_blocks<I>(w, &Blocks<I>::P_u), covariance_blocks(w));
+      a.condensing.template add_hessian<A::ig>(A_x, B_u, a.Q, nu, off, H_);
       const double wu = a.sqrt_input_weight * a.sqrt_input_weight;
       for (int j = 0; j < N; ++j)
         for (int r = 0; r < au; ++r) H_(j * nu + off + r, j * nu + off + r) += wu;
@@ -1160,6 +1153,40 @@ class TrackingNmpc {
     return relaxed;
   }
 
+  template <int I>
+  using Blocks = typename Step::template Blocks<I>;
+
+  /// One block of the linearisation at every node, indexed like an array
+  /// (condense.hpp's recursions take any such `[k]`): the blocks stay where the
+  /// coupled step wrote them.
+  template <class Get>
+  struct NodeView {
+    const std::array<typename Step::Result, N>* nodes;
+    Get get;
+    decltype(auto) operator[](int k) const { return get((*nodes)[static_cast<std::size_t>(k)]); }
+  };
+  /// Agent I's block `member` (&Blocks<I>::A_x, ...) at every node.
+  template <int I, class Block>
+  static auto node_blocks(const Workspace& w, Block Blocks<I>::*member) {
+    const auto get = [member](const typename Step::Result& r) -> const Block& { return std::get<I>(r.agents).*member; };
+    return NodeView<decltype(get)>{&w.nodes, get};
+  }
+  /// ∂p+/∂p at every node.
+  static auto covariance_blocks(const Workspace& w) {
+    const auto get = [](const typename Step::Result& r) -> const Mat<double, np, np>& { return r.P_p; };
+    return NodeView<decltype(get)>{&w.nodes, get};
+  }
+
+  /// P_z v_pose: the covariance change from agent I's end-pose change, the pose
+  /// rows (p, q) of its state change v.
+  template <int I>
+  static Vec<double, np> pose_to_covariance(const Mat<double, np, 7>& P_z, const Vec<double, Agent<I>::nx>& v) {
+    Vec<double, np> out;
+    out.noalias() = P_z.template leftCols<3>() * v.template segment<3>(Agent<I>::ip);
+    out.noalias() += P_z.template rightCols<4>() * v.template segment<4>(Agent<I>::iq);
+    return out;
+  }
+
   /// g(Δx0) and the bounds, for the measured x0: propagates the zero-input
   /// prediction z (initial change plus the multiple-shooting gaps) and the cost
   /// slopes along it.
@@ -1173,12 +1200,14 @@ class TrackingNmpc {
       a.z[0] = (x0 - w.x[0]).template segment<A::nx>(TeamT::template x_offset<I>);
     });
     for (int k = 0; k < N; ++k) {
-      w.zp[k + 1].noalias() = w.P_p[k] * w.zp[k];
+      const auto& node = w.nodes[static_cast<std::size_t>(k)];
+      w.zp[k + 1].noalias() = node.P_p * w.zp[k];
       w.zp[k + 1] += w.p_defect[k];
       TeamT::for_each_agent([&](auto I) {
         auto& a = std::get<I>(w.agents);
-        w.zp[k + 1].noalias() += a.P_x[k] * a.z[k];
-        a.z[k + 1].noalias() = a.A_x[k] * a.z[k];
+        const auto& b = std::get<I>(node.agents);
+        a.z[k + 1].noalias() = b.A_x * a.z[k];
+        w.zp[k + 1].noalias() += pose_to_covariance<I>(b.P_z, a.z[k + 1]);  // ∂p+/∂x z = P_z (A_x z)_pose
         a.z[k + 1] += a.defect[k];
       });
     }
@@ -1191,7 +1220,8 @@ class TrackingNmpc {
         a.slope[k] = a.q[k];
         a.slope[k].noalias() += a.Q[k] * a.z[k];
       }
-      a.condensing.add_gradient(a.A_x, a.B_u, a.slope, nu, off, g_);
+      a.condensing.add_gradient(node_blocks<I>(w, &Blocks<I>::A_x), node_blocks<I>(w, &Blocks<I>::B_u), a.slope, nu,
+                                off, g_);
       const double wu = a.sqrt_input_weight * a.sqrt_input_weight;
       for (int j = 0; j < N; ++j)
         g_.template segment<A::nu>(j * nu + off) += wu * w.u[j].template segment<A::nu>(off);
@@ -1280,16 +1310,18 @@ class TrackingNmpc {
     Vec<double, np> dp = w.zp[0];
     for (int k = 0; k < N; ++k) {
       Vec<double, np> dp_next = w.p_defect[k];
-      dp_next.noalias() += w.P_p[k] * dp;
+      const auto& node = w.nodes[static_cast<std::size_t>(k)];
+      dp_next.noalias() += node.P_p * dp;
       TeamT::for_each_agent([&](auto I) {
         using A = Agent<I>;
         constexpr int off = TeamT::template u_offset<I>;
         auto& a = std::get<I>(w.agents);
         const Vec<double, A::nu> du = du_.template segment<A::nu>(k * nu + off);
-        dp_next.noalias() += a.P_x[k] * a.dx[k];
-        dp_next.noalias() += a.P_u[k] * du;
-        a.dx[k + 1].noalias() = a.A_x[k] * a.dx[k];
-        a.dx[k + 1].noalias() += a.B_u[k] * du;
+        const auto& b = std::get<I>(node.agents);
+        a.dx[k + 1].noalias() = b.A_x * a.dx[k];
+        dp_next.noalias() += pose_to_covariance<I>(b.P_z, a.dx[k + 1]);  // ∂p+/∂x dx = P_z (A_x dx)_pose
+        dp_next.noalias() += b.P_u * du;
+        a.dx[k + 1].noalias() += b.B_u * du;
         a.dx[k + 1] += a.defect[k];
       });
       dp = dp_next;
