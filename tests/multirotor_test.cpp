@@ -2,10 +2,8 @@
 // (lateral force at level attitude only for the tilted hexarotor), free fall,
 // yaw torque, torque-free rotation conserving world angular momentum and kinetic
 // energy (body-frame ω, DESIGN.md decision 8), analytic and AD Jacobians
-// against central finite differences and each other, the structured product and
-// the FreeTranslation claim (f independent of p, of v except ṗ = v) against the
-// AD Jacobian, parameter validation, and no heap allocation in dynamics or
-// linearize.
+// against central finite differences and each other, parameter validation, and
+// no heap allocation in dynamics or linearize.
 #include <cotrack/math/jacobian.hpp>
 #include <cotrack/model/concepts.hpp>
 #include <cotrack/model/multirotor.hpp>
@@ -107,15 +105,6 @@ void check_jacobians(const Multirotor<NR>& model, unsigned seed) {
     model.add_jacobian_product(lin.A, 0.3, D, out);
     const Mat<double, nx, nx + nu> dense = Mat<double, nx, nx + nu>::Ones() + 0.3 * lin.A * D;
     CHECK_MATRIX_NEAR(out, dense, 1e-12 * dense.cwiseAbs().maxCoeff());
-
-    // FreeTranslation: the AD Jacobian's p columns are zero and its v columns
-    // are those of ṗ = v alone.
-    constexpr int ip = Multirotor<NR>::ip, iv = Multirotor<NR>::iv;
-    static_assert(FreeTranslation<Multirotor<NR>>);
-    CHECK(A_ad.template middleCols<3>(ip).isZero(0.0));
-    Mat<double, nx, 3> velocity_columns = Mat<double, nx, 3>::Zero();
-    velocity_columns.template middleRows<3>(ip).setIdentity();
-    CHECK(A_ad.template middleCols<3>(iv) == velocity_columns);
   }
 }
 

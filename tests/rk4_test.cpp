@@ -6,9 +6,8 @@
 //   inertia) the sensitivities match central finite differences of the RK4 map,
 //   the analytic-Jacobian path equals the AD path, and both equal AD of the
 //   whole map (step_generic on Duals);
-// - the same on the thesis quadrotor: the analytic path (linearize(), the sparse
-//   product, and FreeTranslation's known p and v columns) equals the dense AD
-//   path, with one substep and with three;
+// - the same on the thesis quadrotor: the analytic path (linearize() and the
+//   sparse product) equals the dense AD path, with one substep and with three;
 // - substeps chain correctly; an autonomous (nu = 0) model works;
 // - the quaternion-norm drift over a 1 s horizon at 50 ms is measured and bounded
 //   (RK4 does not renormalise, by design);
@@ -107,7 +106,7 @@ struct QuadrotorAD {
   }
 };
 static_assert(!AnalyticallyLinearizable<QuadrotorAD> && AnalyticallyLinearizable<Multirotor<4>>);
-static_assert(!FreeTranslation<QuadrotorAD> && FreeTranslation<Multirotor<4>> && StructuredJacobian<Multirotor<4>>);
+static_assert(StructuredJacobian<Multirotor<4>>);
 
 }  // namespace
 

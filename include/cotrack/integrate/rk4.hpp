@@ -13,9 +13,7 @@
 //   ∂x⁺/∂(x, u) = [I 0] + h/6 (D1 + 2 D2 + 2 D3 + D4).
 // An NMPC built on them sees the gradient of exactly the prediction it uses.
 // Substeps chain by the product rule. Models that are StructuredJacobian
-// multiply by their sparse A themselves (a quarter of the work for a multirotor),
-// and for FreeTranslation models the recursion skips the columns of p and v,
-// whose derivatives are known (15 of a quadrotor's 21 columns are carried).
+// multiply by their sparse A themselves (a quarter of the work for a multirotor).
 //
 // Quaternions (a decision): RK4 is generic and does not renormalise, so the
 // map stays smooth and its sensitivities exact. For q̇ = ½ q ⊗ [0; ω] with ω
@@ -30,7 +28,6 @@
 // Neither step allocates on the heap; sensitivities are computed only when
 // asked for (the overload with output arguments).
 
-#include <array>
 #include <stdexcept>
 #include <utility>
 
@@ -151,65 +148,27 @@ class Rk4 {
     return {m.data(), m.size()};
   }
 
-  // Columns of ∂x⁺/∂[x; u] that the recursion carries: all of them, or for a
-  // FreeTranslation model all but p's and v's, whose columns are known.
-  static constexpr bool kFreeTranslation = FreeTranslation<M>;
-  static constexpr int nc = nx + nu - (kFreeTranslation ? 6 : 0);
-  using Carried = Mat<double, nx, nc>;
-  // carried_columns[c]: the column of [x; u] that carried column c stands for.
-  static constexpr std::array<int, nc> carried_columns = [] {
-    std::array<int, nc> map{};
-    int c = 0;
-    for (int j = 0; j < nx + nu; ++j) {
-      if constexpr (kFreeTranslation) {
-        static_assert(M::ip >= 0 && M::iv >= 0 && M::ip + 3 <= nx && M::iv + 3 <= nx &&
-                          (M::ip + 3 <= M::iv || M::iv + 3 <= M::ip),
-                      "FreeTranslation: p and v must be disjoint 3-vectors inside the state");
-        const bool in_p = j >= M::ip && j < M::ip + 3, in_v = j >= M::iv && j < M::iv + 3;
-        if (in_p || in_v) continue;
-      }
-      map[static_cast<std::size_t>(c++)] = j;
-    }
-    return map;
-  }();
-
-  // [A B]'s carried columns into D.
-  static void copy_carried(const Linearization<nx, nu>& lin, Carried& D) {
-    if constexpr (!kFreeTranslation) {
-      flat(D).head(nx * nx) = flat(lin.A);
-      flat(D).tail(nx * nu) = flat(lin.B);
-    } else {
-      for (int c = 0; c < nc; ++c) {
-        const int j = carried_columns[static_cast<std::size_t>(c)];
-        if (j < nx) D.col(c) = lin.A.col(j);
-        else D.col(c) = lin.B.col(j - nx);
-      }
-    }
-  }
-
   // One RK4 step of size h; `J` receives ∂x⁺/∂[x; u]. The stage derivatives
-  // alternate between two buffers and are accumulated with the RK4 weights, so
-  // no stage is copied.
+  // alternate between two buffers and are accumulated straight into J with the
+  // RK4 weights, so no stage is copied.
   State substep_with_sensitivity(const State& x, const Input& u, double h, Sensitivity& J) const {
-    Carried D[2];
-    Carried buffer;  // the carried columns of J, unless they are all of J
-    Carried* J_carried = &buffer;
-    if constexpr (!kFreeTranslation) J_carried = &J;
+    Sensitivity D[2];
     State k_sum;
 
     // Stage i at x + c h k_{i-1}: D_i = [A_i B_i] + c h A_i D_{i-1}; J += w h/6 D_i.
     auto stage = [&](int i, const State& xs, double ch, double weight) {
       const Linearization<nx, nu> lin = linearize(xs, u);
-      Carried& Di = D[i % 2];
-      copy_carried(lin, Di);
+      Sensitivity& Di = D[i % 2];
+      flat(Di).head(nx * nx) = flat(lin.A);
+      flat(Di).tail(nx * nu) = flat(lin.B);
       if (i > 0) {
-        const Carried& D_prev = D[(i + 1) % 2];
+        const Sensitivity& D_prev = D[(i + 1) % 2];
         if constexpr (StructuredJacobian<M>) model.add_jacobian_product(lin.A, ch, D_prev, Di);
         else Di.noalias() += (ch * lin.A) * D_prev;
-        flat(*J_carried) += (weight * h / 6.0) * flat(Di);
+        flat(J) += (weight * h / 6.0) * flat(Di);
         k_sum += weight * lin.f;
       } else {
-        flat(*J_carried) = (h / 6.0) * flat(Di);
+        flat(J) = (h / 6.0) * flat(Di);
         k_sum = lin.f;
       }
       return lin.f;
@@ -219,12 +178,6 @@ class Rk4 {
     const State k3 = stage(2, x + (0.5 * h) * k2, 0.5 * h, 2.0);
     stage(3, x + h * k3, h, 1.0);
 
-    if constexpr (kFreeTranslation) {
-      J.template middleCols<3>(M::ip).setZero();
-      J.template middleCols<3>(M::iv).setZero();
-      J.template block<3, 3>(M::ip, M::iv).diagonal().setConstant(h);  // ∂p⁺/∂v = h I
-      for (int c = 0; c < nc; ++c) J.col(carried_columns[static_cast<std::size_t>(c)]) = buffer.col(c);
-    }
     J.template leftCols<nx>().diagonal().array() += 1.0;
     return x + (h / 6.0) * k_sum;
   }

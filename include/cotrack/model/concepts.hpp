@@ -52,21 +52,6 @@ concept StructuredJacobian = AnalyticallyLinearizable<M> &&
     requires(const M& m, const Mat<double, M::nx, M::nx>& A, double c, const Mat<double, M::nx, M::nx + M::nu>& D,
              Mat<double, M::nx, M::nx + M::nu>& out) { m.add_jacobian_product(A, c, D, out); };
 
-/// A DynamicModel whose f does not depend on the position p = x[ip, ip + 3) and
-/// depends on the velocity v = x[iv, iv + 3) only through ṗ = v (a rigid body
-/// without drag or a position-dependent field), declared by `static constexpr
-/// bool free_translation = true` beside the offsets ip and iv. The RK4 map's
-/// derivatives in p and v are then known, ∂x⁺/∂p = [I in p's rows] and
-/// ∂x⁺/∂v = [h I in p's rows; I in v's], and the integrator carries only the
-/// other columns through its recursion. Optional; a test must show that A's p
-/// and v columns are those of ṗ = v.
-template <class M>
-concept FreeTranslation = DynamicModel<M> && requires {
-  { M::ip } -> std::convertible_to<int>;
-  { M::iv } -> std::convertible_to<int>;
-  requires M::free_translation;
-};
-
 /// A linear target motion model x_{k+1} = A(dt) x_k + w, w ~ N(0, Q(dt)), whose
 /// position is observed, z = H x + v; with the continuous-time pair (A_c, Q_c)
 /// that the embedded Kalman-Bucy filter integrates.

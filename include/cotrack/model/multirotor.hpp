@@ -105,8 +105,6 @@ class Multirotor {
   static constexpr int n_rotors = NR, nx = 13 + NR, nu = NR;
   /// Offsets of p, q, v, ω (body), γ in the state vector.
   static constexpr int ip = 0, iq = 3, iv = 7, iw = 10, ig = 13;
-  /// f depends on p not at all and on v only through ṗ = v (no drag): FreeTranslation.
-  static constexpr bool free_translation = true;
 
   MultirotorParams<NR> params;  ///< public and per instance; check with status() after editing
 
