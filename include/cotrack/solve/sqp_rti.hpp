@@ -1427,7 +1427,7 @@ class TrackingNmpc {
   using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   RowMajorMatrix coupling_rows_;  // condensed: wrt Δu
   RowMajorMatrix active_rows_;    // a group of nodes' non-zero coupling rows, gathered for the update of H
-  std::vector<int> active_index_;     // their rows in coupling_rows_
+  std::vector<int> active_index_;  // their rows in coupling_rows_
   // Nodes per rank update of H (see condense()), measured at N = 20 with
   // -O3 -march=native: per node was 3 % slower than five for one and for four
   // agents; twenty tied with five for one agent and was 50 % slower for four;

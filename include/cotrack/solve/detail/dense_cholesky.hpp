@@ -23,8 +23,8 @@ inline constexpr int kMaxOuterProductDepth = 128;
 /// panels of 16 instead of 32) a copy and factorisation below took 6.0 /
 /// 30.5-31.6 / 243-250 µs at n = 80 / 160 / 320, against 7.3-7.4 / 37.2-38.0 /
 /// 289-294 µs with Eigen's triangular product (-O3 -march=native, best of 30
-/// runs of 50, three rounds). K = kRunTimeDepth takes the depth from `depth`; returns
-/// false, changing nothing, if it exceeds kMaxOuterProductDepth.
+/// runs of 50, three rounds). K = kRunTimeDepth takes the depth from `depth`;
+/// returns false, changing nothing, if it exceeds kMaxOuterProductDepth.
 template <int K, bool Add = false>
 bool lower_outer_product_update(const double* P, int ldp, int n, double* C, int ldc, int depth = K) noexcept {
   constexpr int R = kRowPacket;
