@@ -938,8 +938,9 @@ class TrackingNmpc {
       auto& a = std::get<I>(w.agents);
       const auto A_x = node_blocks<I>(w, &Blocks<I>::A_x);
       const auto B_u = node_blocks<I>(w, &Blocks<I>::B_u);
-      a.condensing.template sensitivities<A::ip, A::iq, A::ig>(A_x, B_u, node_blocks<I>(w, &Blocks<I>::P_z),
-                                                               node_blocks<I>(w, &Blocks<I>::P_u), covariance_blocks(w));
+      const auto P_z = node_blocks<I>(w, &Blocks<I>::P_z);
+      const auto P_u = node_blocks<I>(w, &Blocks<I>::P_u);
+      a.condensing.template sensitivities<A::ip, A::iq, A::ig>(A_x, B_u, P_z, P_u, covariance_blocks(w));
       a.condensing.template add_hessian<A::ig>(A_x, B_u, a.Q, nu, off, H_);
       const double wu = a.sqrt_input_weight * a.sqrt_input_weight;
       for (int j = 0; j < N; ++j)
