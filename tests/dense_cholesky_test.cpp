@@ -20,6 +20,7 @@
 #include <random>
 
 #include "check.hpp"
+#include "random_matrix.hpp"
 
 using namespace cotrack;
 
@@ -27,13 +28,7 @@ namespace {
 std::mt19937 rng(23);
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
-Eigen::MatrixXd random_matrix(int rows, int cols) {
-  std::normal_distribution<double> n;
-  Eigen::MatrixXd m(rows, cols);
-  for (int j = 0; j < cols; ++j)
-    for (int i = 0; i < rows; ++i) m(i, j) = n(rng);
-  return m;
-}
+Eigen::MatrixXd random_matrix(int rows, int cols) { return cotrack_test::random_normal_matrix(rng, rows, cols); }
 
 /// C (n x n, random lower triangle, NaN above and around) ∓= P Pᵀ, with P and C
 /// inside larger arrays.

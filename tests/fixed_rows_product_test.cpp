@@ -19,6 +19,7 @@
 #include <random>
 
 #include "check.hpp"
+#include "random_matrix.hpp"
 
 using namespace cotrack;
 
@@ -26,13 +27,7 @@ namespace {
 std::mt19937 rng(11);
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
-Eigen::MatrixXd random_matrix(int rows, int cols) {
-  std::normal_distribution<double> n;
-  Eigen::MatrixXd m(rows, cols);
-  for (int j = 0; j < cols; ++j)
-    for (int i = 0; i < rows; ++i) m(i, j) = n(rng);
-  return m;
-}
+Eigen::MatrixXd random_matrix(int rows, int cols) { return cotrack_test::random_normal_matrix(rng, rows, cols); }
 
 /// A (R x K) and B (K x cols) inside larger NaN-filled arrays, C inside a
 /// NaN-filled array (random in its R x cols block when accumulating): the
