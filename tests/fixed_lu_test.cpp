@@ -1,6 +1,7 @@
 // Specification of math/fixed_lu.hpp: solutions of random systems have
 // residuals at rounding level, pivoting handles a zero leading entry, the
-// inverse times the matrix is the identity, and singular or non-finite input is
+// inverse times the matrix is the identity, the transposed solve (right-hand
+// sides as rows) agrees with the plain one, and singular or non-finite input is
 // reported and yields non-finite solutions rather than plausible ones.
 #include <cotrack/math/fixed_lu.hpp>
 
@@ -36,6 +37,14 @@ void random_systems() {
     const Vec<double, N> y = lu.solve(Vec<double, N>(b.col(1)));
     CHECK((y - x.col(1)).norm() <= 1e-12 * x.col(1).norm());
     CHECK((lu.inverse() * a - Mat<double, N, N>::Identity()).norm() <= 1e-11 * a.norm() * lu.inverse().norm());
+    // The transposed solve: right-hand sides as rows, the same eliminations.
+    Mat<double, N + 3, N> bt;
+    bt.template topRows<3>() = b.transpose();
+    bt.template bottomRows<N>().setIdentity();
+    lu.solve_transposed_in_place(bt);
+    CHECK((a * bt.template topRows<3>().transpose() - b).norm() <= 1e-12 * a.norm() * x.norm());
+    CHECK_MATRIX_NEAR(bt.template topRows<3>().transpose(), x, 1e-13 * x.norm());
+    CHECK_MATRIX_NEAR(bt.template bottomRows<N>().transpose(), lu.inverse(), 1e-13 * lu.inverse().norm());
   }
 }
 }  // namespace

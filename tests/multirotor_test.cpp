@@ -99,12 +99,23 @@ void check_jacobians(const Multirotor<NR>& model, unsigned seed) {
     CHECK_MATRIX_NEAR(lin.A, A_ad, 1e-12);
     CHECK_MATRIX_NEAR(lin.B, B_ad, 0.0);
 
-    // The structured product c·A·D (StructuredJacobian) equals the dense one.
+    // The structured RK4 stage (StructuredJacobian) equals the dense
+    // ([A B] + c·A·D)ᵀ, with zero padding rows, and [A B]ᵀ without a previous stage.
+    constexpr int P = kStageRows<nx, nu>;
     Mat<double, nx, nx + nu> D = Mat<double, nx, nx + nu>::NullaryExpr([&](Eigen::Index, Eigen::Index) { return uu(rng); });
-    Mat<double, nx, nx + nu> out = Mat<double, nx, nx + nu>::Ones();
-    model.add_jacobian_product(lin.A, 0.3, D, out);
-    const Mat<double, nx, nx + nu> dense = Mat<double, nx, nx + nu>::Ones() + 0.3 * lin.A * D;
-    CHECK_MATRIX_NEAR(out, dense, 1e-12 * dense.cwiseAbs().maxCoeff());
+    Mat<double, P, nx> D_prev_t = Mat<double, P, nx>::Zero();
+    D_prev_t.template topRows<nx + nu>() = D.transpose();
+    Mat<double, nx, nx + nu> AB;
+    AB << lin.A, lin.B;
+    Mat<double, P, nx> expected = Mat<double, P, nx>::Zero();
+    expected.template topRows<nx + nu>() = (AB + 0.3 * lin.A * D).transpose();
+    Mat<double, P, nx> out = Mat<double, P, nx>::Constant(std::numeric_limits<double>::quiet_NaN());
+    CHECK_MATRIX_NEAR(model.transposed_stage_sensitivity(x, u, 0.3, &D_prev_t, out), lin.f, 0.0);
+    CHECK_MATRIX_NEAR(out, expected, 1e-12 * expected.cwiseAbs().maxCoeff());
+    expected.template topRows<nx + nu>() = AB.transpose();
+    out.setConstant(std::numeric_limits<double>::quiet_NaN());
+    CHECK_MATRIX_NEAR(model.transposed_stage_sensitivity(x, u, 0.3, nullptr, out), lin.f, 0.0);
+    CHECK_MATRIX_NEAR(out, expected, 0.0);
   }
 }
 

@@ -12,8 +12,8 @@
 //   D1 = [A1 B1],  D_i = [A_i B_i] + c_i h A_i D_{i-1}  (c = ½, ½, 1),
 //   ∂x⁺/∂(x, u) = [I 0] + h/6 (D1 + 2 D2 + 2 D3 + D4).
 // An NMPC built on them sees the gradient of exactly the prediction it uses.
-// Substeps chain by the product rule. Models that are StructuredJacobian
-// multiply by their sparse A themselves (a quarter of the work for a multirotor).
+// Substeps chain by the product rule. Models that are StructuredJacobian form
+// each stage's D_i themselves from their sparse A, on Dᵀ (model/concepts.hpp).
 //
 // Quaternions (a decision): RK4 is generic and does not renormalise, so the
 // map stays smooth and its sensitivities exact. For q̇ = ½ q ⊗ [0; ω] with ω
@@ -93,23 +93,18 @@ class Rk4 {
   /// AnalyticallyLinearizable, forward-mode Dual AD of model.dynamics otherwise.
   State step(const State& x, const Input& u, double dt, StateJacobian& dx_dx, InputJacobian& dx_du) const {
     const double h = dt / substeps_;
-    State xk = x;
-    Sensitivity local;
-    Sensitivity total;
-    for (int s = 0; s < substeps_; ++s) {
-      xk = substep_with_sensitivity(xk, u, h, local);
-      if (s == 0) {
-        total = local;
-      } else {
-        // ∂x_{s+1}/∂(x0, u) = ∂x_{s+1}/∂x_s · ∂x_s/∂(x0, u) + [0 ∂x_{s+1}/∂u].
-        Sensitivity chained;
-        chained.noalias() = local.template leftCols<nx>() * total;
-        chained.template rightCols<nu>() += local.template rightCols<nu>();
-        total = chained;
-      }
+    // The first substep writes straight into the outputs (with one substep, the
+    // only one); later ones are chained onto them.
+    State xk = substep_with_sensitivity(x, u, h, dx_dx, dx_du);
+    for (int s = 1; s < substeps_; ++s) {
+      StateJacobian local_x;
+      InputJacobian local_u;
+      xk = substep_with_sensitivity(xk, u, h, local_x, local_u);
+      // ∂x_{s+1}/∂(x0, u) = ∂x_{s+1}/∂x_s · ∂x_s/∂(x0, u) + [0 ∂x_{s+1}/∂u].
+      const StateJacobian chained_x = local_x * dx_dx;
+      dx_du = local_x * dx_du + local_u;
+      dx_dx = chained_x;
     }
-    dx_dx = total.template leftCols<nx>();
-    dx_du = total.template rightCols<nu>();
     return xk;
   }
 
@@ -148,38 +143,69 @@ class Rk4 {
     return {m.data(), m.size()};
   }
 
-  // One RK4 step of size h; `J` receives ∂x⁺/∂[x; u]. The stage derivatives
-  // alternate between two buffers and are accumulated straight into J with the
-  // RK4 weights, so no stage is copied.
-  State substep_with_sensitivity(const State& x, const Input& u, double h, Sensitivity& J) const {
-    Sensitivity D[2];
-    State k_sum;
+  // One RK4 step of size h; J_x and J_u receive ∂x⁺/∂x and ∂x⁺/∂u.
+  State substep_with_sensitivity(const State& x, const Input& u, double h, StateJacobian& J_x,
+                                 InputJacobian& J_u) const {
+    if constexpr (StructuredJacobian<M>) return structured_substep(x, u, h, J_x, J_u);
+    else return dense_substep(x, u, h, J_x, J_u);
+  }
 
-    // Stage i at x + c h k_{i-1}: D_i = [A_i B_i] + c h A_i D_{i-1}; J += w h/6 D_i.
-    auto stage = [&](int i, const State& xs, double ch, double weight) {
+  // The four stages of one step of size h: stage(i, x_i, c_i h, w_i) returns
+  // k_i = f(x_i) and, in the substeps below, forms D_i = [A_i B_i] + c_i h A_i D_{i-1}
+  // and adds w_i h/6 D_i to the sensitivity. The D_i alternate between two
+  // buffers and go straight into the sum, so no stage is copied.
+  template <class StageFn>
+  State rk4_stages(const State& x, double h, StageFn&& stage) const {
+    State k_sum = stage(0, x, 0.0, 1.0);
+    const State k2 = stage(1, x + (0.5 * h) * k_sum, 0.5 * h, 2.0);
+    k_sum += 2.0 * k2;
+    const State k3 = stage(2, x + (0.5 * h) * k2, 0.5 * h, 2.0);
+    k_sum += 2.0 * k3;
+    k_sum += stage(3, x + h * k3, h, 1.0);
+    return x + (h / 6.0) * k_sum;
+  }
+
+  // The model's sparse stages on Dᵀ (StructuredJacobian): a row of D is a column
+  // of Dᵀ padded to whole registers, so each non-zero of A costs a few full-width
+  // multiply-adds. One transposition at the end gives J_x and J_u.
+  State structured_substep(const State& x, const Input& u, double h, StateJacobian& J_x, InputJacobian& J_u) const
+    requires StructuredJacobian<M>
+  {
+    using StageT = Mat<double, kStageRows<nx, nu>, nx>;
+    StageT D_t[2], J_t;
+    const State x_next = rk4_stages(x, h, [&](int i, const State& xs, double ch, double weight) {
+      StageT& Di = D_t[i % 2];
+      const State f = model.transposed_stage_sensitivity(xs, u, ch, i > 0 ? &D_t[(i + 1) % 2] : nullptr, Di);
+      if (i > 0) J_t += (weight * h / 6.0) * Di;
+      else J_t = (h / 6.0) * Di;
+      return f;
+    });
+    J_x = J_t.template topRows<nx>().transpose();
+    J_u = J_t.template middleRows<nu>(nx).transpose();
+    J_x.diagonal().array() += 1.0;
+    return x_next;
+  }
+
+  // Dense stages on D itself, for models without StructuredJacobian.
+  State dense_substep(const State& x, const Input& u, double h, StateJacobian& J_x, InputJacobian& J_u) const {
+    Sensitivity D[2];
+    const State x_next = rk4_stages(x, h, [&](int i, const State& xs, double ch, double weight) {
       const Linearization<nx, nu> lin = linearize(xs, u);
       Sensitivity& Di = D[i % 2];
       flat(Di).head(nx * nx) = flat(lin.A);
       flat(Di).tail(nx * nu) = flat(lin.B);
       if (i > 0) {
-        const Sensitivity& D_prev = D[(i + 1) % 2];
-        if constexpr (StructuredJacobian<M>) model.add_jacobian_product(lin.A, ch, D_prev, Di);
-        else Di.noalias() += (ch * lin.A) * D_prev;
-        flat(J) += (weight * h / 6.0) * flat(Di);
-        k_sum += weight * lin.f;
+        Di.noalias() += (ch * lin.A) * D[(i + 1) % 2];
+        flat(J_x) += (weight * h / 6.0) * flat(Di).head(nx * nx);
+        flat(J_u) += (weight * h / 6.0) * flat(Di).tail(nx * nu);
       } else {
-        flat(J) = (h / 6.0) * flat(Di);
-        k_sum = lin.f;
+        flat(J_x) = (h / 6.0) * flat(Di).head(nx * nx);
+        flat(J_u) = (h / 6.0) * flat(Di).tail(nx * nu);
       }
       return lin.f;
-    };
-    const State k1 = stage(0, x, 0.0, 1.0);
-    const State k2 = stage(1, x + (0.5 * h) * k1, 0.5 * h, 2.0);
-    const State k3 = stage(2, x + (0.5 * h) * k2, 0.5 * h, 2.0);
-    stage(3, x + h * k3, h, 1.0);
-
-    J.template leftCols<nx>().diagonal().array() += 1.0;
-    return x + (h / 6.0) * k_sum;
+    });
+    J_x.diagonal().array() += 1.0;
+    return x_next;
   }
 
   int substeps_;

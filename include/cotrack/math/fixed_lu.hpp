@@ -55,14 +55,16 @@ class FixedLu {
   /// Solves A X = B for X, overwriting B (any fixed number of columns).
   template <int C>
   void solve_in_place(Mat<double, N, C>& b) const noexcept {
-    for (int k = 0; k < N; ++k)
-      if (pivot_[k] != k) b.row(k).swap(b.row(pivot_[k]));
-    for (int k = 0; k < N; ++k)
-      for (int i = k + 1; i < N; ++i) b.row(i) -= lu_(i, k) * b.row(k);
-    for (int k = N - 1; k >= 0; --k) {
-      b.row(k) /= lu_(k, k);
-      for (int i = 0; i < k; ++i) b.row(i) -= lu_(i, k) * b.row(k);
-    }
+    eliminate([&](int k) { return b.row(k); });
+  }
+
+  /// Solves A X = B with B, and X, stored transposed: C right-hand sides as the
+  /// rows of `bt` (C x N), overwritten. Several right-hand sides are then
+  /// eliminated together down contiguous columns, which vectorises, where
+  /// solve_in_place works along strided rows.
+  template <int C>
+  void solve_transposed_in_place(Mat<double, C, N>& bt) const noexcept {
+    eliminate([&](int k) { return bt.col(k); });
   }
 
   /// A⁻¹.
@@ -81,6 +83,20 @@ class FixedLu {
   }
 
  private:
+  // The row exchanges and the two triangular solves on the lines (rows of B,
+  // or columns of Bᵀ) that line(k) returns.
+  template <class Line>
+  void eliminate(Line line) const noexcept {
+    for (int k = 0; k < N; ++k)
+      if (pivot_[k] != k) line(k).swap(line(pivot_[k]));
+    for (int k = 0; k < N; ++k)
+      for (int i = k + 1; i < N; ++i) line(i) -= lu_(i, k) * line(k);
+    for (int k = N - 1; k >= 0; --k) {
+      line(k) /= lu_(k, k);
+      for (int i = 0; i < k; ++i) line(i) -= lu_(i, k) * line(k);
+    }
+  }
+
   Matrix lu_ = Matrix::Identity();
   int pivot_[N];
 };

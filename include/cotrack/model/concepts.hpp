@@ -42,15 +42,28 @@ concept AnalyticallyLinearizable = DynamicModel<M> &&
   { m.linearize(x, u) } -> std::convertible_to<Linearization<M::nx, M::nu>>;
 };
 
-/// An AnalyticallyLinearizable model that also knows where its A = ∂f/∂x is zero
-/// and multiplies by it accordingly: m.add_jacobian_product(A, c, D, out) must do
-/// out += c·A·D for the A its linearize() returned and any D with nx rows (nx + nu
-/// columns; the RK4 sensitivity recursion). Optional: integrators use a dense
-/// product otherwise.
+/// Rows of a transposed RK4 stage sensitivity Dᵀ, D = ∂k/∂[x; u] (nx x (nx + nu)):
+/// nx + nu rounded up to whole 512-bit registers, so that every column of Dᵀ (a
+/// row of D) is a run of full SIMD packets. The padding rows are zero.
+template <int NX, int NU>
+inline constexpr int kStageRows = (NX + NU + 7) / 8 * 8;
+
+/// An AnalyticallyLinearizable model that also knows where its Jacobians are zero
+/// and forms the RK4 stage sensitivity by them (integrate/rk4.hpp):
+/// m.transposed_stage_sensitivity(x, u, c, D_prev_t, D_t) must return f(x, u)
+/// and set D_t = ([A B] + c·A·D_prev)ᵀ for the A, B that linearize(x, u)
+/// returns, with D_prev_t = D_prevᵀ (nullptr: D_prev = 0), both kStageRows x nx
+/// with zero padding rows, which D_t keeps. Row i of D is then column i of D_t,
+/// and the product is a sum of A(i, l) times whole columns l of D_prev_t, one
+/// per non-zero of A. Optional: integrators use linearize and dense products
+/// otherwise.
 template <class M>
 concept StructuredJacobian = AnalyticallyLinearizable<M> &&
-    requires(const M& m, const Mat<double, M::nx, M::nx>& A, double c, const Mat<double, M::nx, M::nx + M::nu>& D,
-             Mat<double, M::nx, M::nx + M::nu>& out) { m.add_jacobian_product(A, c, D, out); };
+    requires(const M& m, const Vec<double, M::nx>& x, const Vec<double, M::nu>& u, double c,
+             const Mat<double, kStageRows<M::nx, M::nu>, M::nx>* D_prev_t,
+             Mat<double, kStageRows<M::nx, M::nu>, M::nx>& D_t) {
+  { m.transposed_stage_sensitivity(x, u, c, D_prev_t, D_t) } -> std::convertible_to<Vec<double, M::nx>>;
+};
 
 /// A linear target motion model x_{k+1} = A(dt) x_k + w, w ~ N(0, Q(dt)), whose
 /// position is observed, z = H x + v; with the continuous-time pair (A_c, Q_c)

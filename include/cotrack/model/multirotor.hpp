@@ -20,6 +20,8 @@
 // thesis's q ⊗ F ⊗ q* for unit q. The model does not renormalise q: keep it
 // unit in the integrator or simulator.
 
+#include <type_traits>
+
 #include <Eigen/LU>
 
 #include "cotrack/math/quaternion.hpp"
@@ -148,76 +150,64 @@ class Multirotor {
   /// f, A = ∂f/∂x and B = ∂f/∂u at (x, u) in closed form (agrees with AD of
   /// dynamics(); see tests/multirotor_test.cpp, and the benchmark for the speed-up).
   Linearization<nx, nu> linearize(const Vec<double, nx>& x, const Vec<double, nu>& u) const {
+    const JacobianBlocks b = jacobian_blocks(x, u);
     Linearization<nx, nu> lin;
-    const double qw = x(iq), qx = x(iq + 1), qy = x(iq + 2), qz = x(iq + 3);
-    const Vec3<double> qu(qx, qy, qz);
-    const Vec3<double> w = x.template segment<3>(iw);
-    const Vec<double, NR> gamma = x.template segment<NR>(ig);
-    const Mat3<double>& J = params.inertia;
-    const Mat3<double> J_inv = J.inverse();
-    const double inv_m = 1.0 / params.mass;
-
-    const Vec3<double> F = params.allocation.G_f * gamma;
-    const Vec3<double> Jw = J * w;
-    const Mat3<double> R = quat_to_rotation<double>(Vec4<double>(qw, qx, qy, qz));
-
-    lin.f.template segment<3>(ip) = x.template segment<3>(iv);
-    lin.f.template segment<4>(iq) = quat_derivative<double>(Vec4<double>(qw, qx, qy, qz), w);
-    lin.f.template segment<3>(iv) = (R * F) * inv_m;
-    lin.f(iv + 2) -= params.gravity;
-    lin.f.template segment<3>(iw) = J_inv * (params.allocation.G_t * gamma - cross<double>(w, Jw));
-    lin.f.template segment<NR>(ig) = u;
-
+    lin.f = b.f;
     lin.A.setZero();
     lin.A.template block<3, 3>(ip, iv).setIdentity();
-
-    // q̇ = ½ q ⊗ [0; ω] = ½ R([0; ω]) q = ½ L(q) [0; ω].
-    const double p = 0.5 * w(0), r = 0.5 * w(1), s = 0.5 * w(2);
-    lin.A.template block<4, 4>(iq, iq) << 0, -p, -r, -s,
-                                          p, 0, s, -r,
-                                          r, -s, 0, p,
-                                          s, r, -p, 0;
-    lin.A.template block<4, 3>(iq, iw) << -qx, -qy, -qz,
-                                           qw, -qz, qy,
-                                           qz, qw, -qx,
-                                          -qy, qx, qw;
-    lin.A.template block<4, 3>(iq, iw) *= 0.5;
-
-    // R(q) F = F + 2 qw (u × F) + 2 u × (u × F), u the vector part:
-    //   ∂/∂qw = 2 u × F,  ∂/∂u = -2 qw [F]× + 2 ((u·F) I + u Fᵀ - 2 F uᵀ).
-    const Vec3<double> uxF = cross<double>(qu, F);
-    lin.A.template block<3, 1>(iv, iq) = (2 * inv_m) * uxF;
-    Mat3<double> dRF_du = (2 * qu.dot(F)) * Mat3<double>::Identity() + 2 * qu * F.transpose() -
-                          4 * F * qu.transpose() - (2 * qw) * skew<double>(F);
-    lin.A.template block<3, 3>(iv, iq + 1) = inv_m * dRF_du;
-    lin.A.template block<3, NR>(iv, ig) = (inv_m * R) * params.allocation.G_f;
-
-    // ω̇ = J⁻¹ (τ - ω × J ω):  ∂/∂ω = J⁻¹ ([J ω]× - [ω]× J).
-    lin.A.template block<3, 3>(iw, iw) = J_inv * (skew<double>(Jw) - skew<double>(w) * J);
-    lin.A.template block<3, NR>(iw, ig) = J_inv * params.allocation.G_t;
-
+    lin.A.template block<4, 4>(iq, iq) = b.qq_t.transpose();
+    lin.A.template block<4, 3>(iq, iw) = b.qw_t.transpose();
+    lin.A.template block<3, 4>(iv, iq) = b.vq_t.transpose();
+    lin.A.template block<3, NR>(iv, ig) = b.vg_t.transpose();
+    lin.A.template block<3, 3>(iw, iw) = b.ww_t.transpose();
+    lin.A.template block<3, NR>(iw, ig) = b.wg_t.transpose();
     lin.B.setZero();
     lin.B.template block<NR, NR>(ig, 0).setIdentity();
     return lin;
   }
 
-  /// out += c·A·D for the A of linearize(): A is zero outside the blocks
-  /// (p,v) = I, (q,q), (q,ω), (v,q), (v,γ), (ω,ω), (ω,γ), so the product costs
-  /// about a quarter of a dense one (StructuredJacobian; checked against the dense
-  /// product in tests/multirotor_test.cpp).
-  template <int C>
-  void add_jacobian_product(const Mat<double, nx, nx>& A, double c, const Mat<double, nx, C>& D,
-                            Mat<double, nx, C>& out) const {
-    out.template middleRows<3>(ip) += c * D.template middleRows<3>(iv);
-    out.template middleRows<4>(iq).noalias() +=
-        c * (A.template block<4, 4>(iq, iq).lazyProduct(D.template middleRows<4>(iq)) +
-             A.template block<4, 3>(iq, iw).lazyProduct(D.template middleRows<3>(iw)));
-    out.template middleRows<3>(iv).noalias() +=
-        c * (A.template block<3, 4>(iv, iq).lazyProduct(D.template middleRows<4>(iq)) +
-             A.template block<3, NR>(iv, ig).lazyProduct(D.template middleRows<NR>(ig)));
-    out.template middleRows<3>(iw).noalias() +=
-        c * (A.template block<3, 3>(iw, iw).lazyProduct(D.template middleRows<3>(iw)) +
-             A.template block<3, NR>(iw, ig).lazyProduct(D.template middleRows<NR>(ig)));
+  /// One RK4 stage's sensitivity, transposed (StructuredJacobian): with A, B the
+  /// Jacobians at (x, u), sets D_t = ([A B] + c·A·D_prev)ᵀ from D_prev_t = D_prevᵀ
+  /// (nullptr: D_prev = 0), and returns f(x, u). A is zero outside the blocks
+  /// (p,v) = I, (q,q), (q,ω), (v,q), (v,γ), (ω,ω), (ω,γ), and B outside (γ,u) = I,
+  /// so column i of D_t (row i of D) is a sum over the few non-zeros of A's row i,
+  /// of whole columns of D_prev_t, formed in registers: 76 column multiply-adds
+  /// for a quadrotor, against 17 · 21 · 17 multiply-adds dense (checked against
+  /// the dense product in tests/multirotor_test.cpp).
+  template <int P>
+  Vec<double, nx> transposed_stage_sensitivity(const Vec<double, nx>& x, const Vec<double, nu>& u, double c,
+                                               const std::type_identity_t<Mat<double, P, nx>>* D_prev_t,
+                                               Mat<double, P, nx>& D_t) const {
+    static_assert(P >= nx + nu, "transposed_stage_sensitivity: D_t needs nx + nu rows");
+    const JacobianBlocks b = jacobian_blocks(x, u);
+    if (D_prev_t == nullptr) {
+      D_t.setZero();
+    } else {
+      const Mat<double, P, nx>& Dp = *D_prev_t;
+      // Column i = c·(D_prev_t's columns of block 1 times A(i, block 1)ᵀ + the
+      // same for block 2), A's rows being the columns of the transposed blocks.
+      const auto terms = [&](int i, int first_col, const auto& first_t, int r, int second_col, const auto& second_t) {
+        constexpr int n1 = std::decay_t<decltype(first_t)>::RowsAtCompileTime;
+        constexpr int n2 = std::decay_t<decltype(second_t)>::RowsAtCompileTime;
+        D_t.col(i) = c * (Dp.template middleCols<n1>(first_col).lazyProduct(first_t.col(r)) +
+                          Dp.template middleCols<n2>(second_col).lazyProduct(second_t.col(r)));
+      };
+      for (int r = 0; r < 3; ++r) D_t.col(ip + r) = c * Dp.col(iv + r);
+      for (int r = 0; r < 4; ++r) terms(iq + r, iq, b.qq_t, r, iw, b.qw_t);
+      for (int r = 0; r < 3; ++r) terms(iv + r, iq, b.vq_t, r, ig, b.vg_t);
+      for (int r = 0; r < 3; ++r) terms(iw + r, iw, b.ww_t, r, ig, b.wg_t);
+      D_t.template middleCols<NR>(ig).setZero();
+    }
+    // + [A B]ᵀ, by its non-zero blocks (already transposed).
+    D_t.template block<3, 3>(iv, ip).diagonal().array() += 1.0;
+    D_t.template block<4, 4>(iq, iq) += b.qq_t;
+    D_t.template block<3, 4>(iw, iq) += b.qw_t;
+    D_t.template block<4, 3>(iq, iv) += b.vq_t;
+    D_t.template block<NR, 3>(ig, iv) += b.vg_t;
+    D_t.template block<3, 3>(iw, iw) += b.ww_t;
+    D_t.template block<NR, 3>(ig, iw) += b.wg_t;
+    D_t.template block<nu, NR>(nx, ig).diagonal().array() += 1.0;
+    return b.f;
   }
 
   /// Least-norm rotor forces for a level hover at rest (G_f γ = m g e_z, G_t γ = 0),
@@ -244,6 +234,66 @@ class Multirotor {
     x.template segment<4>(iq) = quat_identity<double>();
     x.template segment<NR>(ig) = hover_forces();
     return x;
+  }
+
+ private:
+  /// f and the non-zero blocks of A = ∂f/∂x, each stored transposed (so that a
+  /// row of A is a contiguous column), in closed form.
+  struct JacobianBlocks {
+    Vec<double, nx> f;
+    Mat<double, 4, 4> qq_t;   ///< (∂q̇/∂q)ᵀ
+    Mat<double, 3, 4> qw_t;   ///< (∂q̇/∂ω)ᵀ
+    Mat<double, 4, 3> vq_t;   ///< (∂v̇/∂q)ᵀ
+    Mat<double, NR, 3> vg_t;  ///< (∂v̇/∂γ)ᵀ
+    Mat<double, 3, 3> ww_t;   ///< (∂ω̇/∂ω)ᵀ
+    Mat<double, NR, 3> wg_t;  ///< (∂ω̇/∂γ)ᵀ
+  };
+
+  JacobianBlocks jacobian_blocks(const Vec<double, nx>& x, const Vec<double, nu>& u) const {
+    JacobianBlocks b;
+    const double qw = x(iq), qx = x(iq + 1), qy = x(iq + 2), qz = x(iq + 3);
+    const Vec3<double> qu(qx, qy, qz);
+    const Vec3<double> w = x.template segment<3>(iw);
+    const Vec<double, NR> gamma = x.template segment<NR>(ig);
+    const Mat3<double>& J = params.inertia;
+    const Mat3<double> J_inv = J.inverse();
+    const double inv_m = 1.0 / params.mass;
+
+    const Vec3<double> F = params.allocation.G_f * gamma;
+    const Vec3<double> Jw = J * w;
+    const Mat3<double> R = quat_to_rotation<double>(Vec4<double>(qw, qx, qy, qz));
+
+    b.f.template segment<3>(ip) = x.template segment<3>(iv);
+    b.f.template segment<4>(iq) = quat_derivative<double>(Vec4<double>(qw, qx, qy, qz), w);
+    b.f.template segment<3>(iv) = (R * F) * inv_m;
+    b.f(iv + 2) -= params.gravity;
+    b.f.template segment<3>(iw) = J_inv * (params.allocation.G_t * gamma - cross<double>(w, Jw));
+    b.f.template segment<NR>(ig) = u;
+
+    // q̇ = ½ q ⊗ [0; ω] = ½ R([0; ω]) q = ½ L(q) [0; ω].
+    const double p = 0.5 * w(0), r = 0.5 * w(1), s = 0.5 * w(2);
+    b.qq_t << 0, p, r, s,
+              -p, 0, -s, r,
+              -r, s, 0, -p,
+              -s, -r, p, 0;
+    b.qw_t << -qx, qw, qz, -qy,
+              -qy, -qz, qw, qx,
+              -qz, qy, -qx, qw;
+    b.qw_t *= 0.5;
+
+    // R(q) F = F + 2 qw (u × F) + 2 u × (u × F), u the vector part:
+    //   ∂/∂qw = 2 u × F,  ∂/∂u = -2 qw [F]× + 2 ((u·F) I + u Fᵀ - 2 F uᵀ).
+    const Vec3<double> uxF = cross<double>(qu, F);
+    const Mat3<double> dRF_du = (2 * qu.dot(F)) * Mat3<double>::Identity() + 2 * qu * F.transpose() -
+                                4 * F * qu.transpose() - (2 * qw) * skew<double>(F);
+    b.vq_t.row(0) = (2 * inv_m) * uxF.transpose();
+    b.vq_t.template bottomRows<3>() = inv_m * dRF_du.transpose();
+    b.vg_t = ((inv_m * R) * params.allocation.G_f).transpose();
+
+    // ω̇ = J⁻¹ (τ - ω × J ω):  ∂/∂ω = J⁻¹ ([J ω]× - [ω]× J).
+    b.ww_t = (J_inv * (skew<double>(Jw) - skew<double>(w) * J)).transpose();
+    b.wg_t = (J_inv * params.allocation.G_t).transpose();
+    return b;
   }
 };
 

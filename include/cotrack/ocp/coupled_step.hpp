@@ -372,10 +372,14 @@ class CoupledStep {
     cov.solve(kb, p, W, h, p_guess);
     out.status = cov.converged ? CovarianceStepStatus::Converged : CovarianceStepStatus::NotConverged;
     // Implicit function theorem at the solution: (I - h ∂f/∂X) dX = dp + h ∂f/∂W dW.
-    const auto& lu = cov.lu;
+    // Both right-hand sides, I and h ∂f/∂W, in one transposed solve.
+    Mat<double, np + 6, np> rhs_t;
+    rhs_t.template topRows<np>().setIdentity();
+    rhs_t.template bottomRows<6>() = h * cov.rate.dW.transpose();
+    cov.lu.solve_transposed_in_place(rhs_t);
     out.p_next = cov.p_next;
-    out.P_p = lu.inverse();
-    const Mat<double, np, 6> dX_dW = lu.solve((h * cov.rate.dW).eval());
+    out.P_p = rhs_t.template topRows<np>().transpose();
+    const Mat<double, np, 6> dX_dW = rhs_t.template bottomRows<6>().transpose();
     TeamT::for_each_agent([&](auto I) {
       using A = Agent<I>;
       auto& b = std::get<I>(out.agents);

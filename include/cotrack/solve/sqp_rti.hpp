@@ -765,8 +765,11 @@ class TrackingNmpc {
 
     auto& Q = a.Q[k];
     auto& q = a.q[k];
-    Q.noalias() = J_acc.transpose().lazyProduct(J_acc);
-    q.noalias() = J_acc.transpose() * r.template tail<6>();
+    // J_accᵀ J_acc by the register-blocked kernel (Eigen's fixed-size product of
+    // these odd sizes runs in half-width registers).
+    const Mat<double, ax, 6> J_acc_t = J_acc.transpose();
+    detail::fixed_rows_product<ax, 6>(J_acc_t.data(), ax, J_acc.data(), 6, ax, Q.data(), ax);
+    q.noalias() = J_acc_t * r.template tail<6>();
     Q.template block<4, 4>(A::iq, A::iq).noalias() += J_q.transpose() * J_q;
     q.template segment<4>(A::iq).noalias() += J_q.transpose() * r.template segment<3>(3);
     const auto add_identity_block = [&](int index, int row) {
@@ -957,18 +960,34 @@ class TrackingNmpc {
     force_rows_built_ = true;
     // Coupling rows R_k = L_P Γ_P(k, ·) + Σ_a L_a Γ_a(k, ·); node 0 has no Δu.
     // Entries right of node k's first k·nu columns stay zero from construction.
+    // Under tr P, perception row i touches only the covariance entry P_ii: it is
+    // that entry's row of Γ_P, scaled, written straight into place. The other
+    // rows are products: avoidance rows see positions only, so their L_P is zero.
+    const bool trace_rows = settings_.perception == PerceptionObjective::TraceP;
+    const int first_product_row = trace_rows ? perception_rows() : 0;
+    const int product_rows = rows_per_node_ - first_product_row;
     for (int k = 1; k <= N; ++k) {
       const int row0 = k * rows_per_node_;
       TeamT::for_each_agent([&](auto I) {
         using A = Agent<I>;
         constexpr int off = TeamT::template u_offset<I>;
         auto& a = std::get<I>(w.agents);
-        // One product over all inputs j < k, then scattered into the team's columns.
-        auto rows_k = a.coupling_rows.leftCols(A::nu * k);
-        const auto Jp = w.coupling_p.middleRows(row0, rows_per_node_);
         const auto Gp = a.condensing.gamma_p_row(k);
+        if (trace_rows) {
+          for (int i = 0; i < perception_rows(); ++i) {
+            const int e = Covariance::diagonal_index(std::min(i, dim - 1));
+            const double scale = i < dim ? w.coupling_p(row0 + i, e) : 0.0;
+            double* out = coupling_rows_.row(row0 + i).data() + off;
+            for (int j = 0; j < k; ++j)
+              for (int c = 0; c < A::nu; ++c) out[j * nu + c] = scale * Gp(e, A::nu * j + c);
+          }
+        }
+        if (product_rows == 0) return;
+        // One product over all inputs j < k, then scattered into the team's columns.
+        auto rows_k = a.coupling_rows.block(first_product_row, 0, product_rows, A::nu * k);
+        const auto Jp = w.coupling_p.middleRows(row0 + first_product_row, product_rows);
         // The pose columns only: position rows for avoidance, attitude too for TraceR.
-        const auto Jz = a.coupling_z.middleRows(row0, rows_per_node_);
+        const auto Jz = a.coupling_z.middleRows(row0 + first_product_row, product_rows);
         const auto G = a.condensing.gamma_row(k);
         // rows_k (+)= J·Γ for J with a run-time row count: the register-blocked
         // kernel for up to 16 rows, Eigen's product beyond.
@@ -976,21 +995,33 @@ class TrackingNmpc {
           constexpr int depth = std::decay_t<decltype(J)>::ColsAtCompileTime;
           constexpr bool add = decltype(accumulate)::value;
           const bool done = detail::dynamic_rows_product<depth, add>(
-              rows_per_node_, J.data(), static_cast<int>(J.outerStride()), Gamma.data(),
+              product_rows, J.data(), static_cast<int>(J.outerStride()), Gamma.data(),
               static_cast<int>(Gamma.outerStride()), static_cast<int>(rows_k.cols()), rows_k.data(),
               static_cast<int>(rows_k.outerStride()));
           if (done) return;
           if constexpr (add) rows_k.noalias() += J * Gamma;
           else rows_k.noalias() = J * Gamma;
         };
-        add_product(Jp, Gp, std::false_type{});
+        // The first product assigns, the others add; with none (tr P, avoidance
+        // off) the rows are zero.
+        bool written = false;
+        const auto product = [&](const auto& J, const auto& Gamma) {
+          if (written) add_product(J, Gamma, std::true_type{});
+          else add_product(J, Gamma, std::false_type{});
+          written = true;
+        };
+        if (!trace_rows) product(Jp, Gp);
         if (settings_.avoidance.weight > 0 || settings_.perception == PerceptionObjective::TraceR)
-          add_product(Jz.template leftCols<3>(), G.template middleRows<3>(A::ip), std::true_type{});
+          product(Jz.template leftCols<3>(), G.template middleRows<3>(A::ip));
         if (settings_.perception == PerceptionObjective::TraceR)
-          add_product(Jz.template rightCols<4>(), G.template middleRows<4>(A::iq), std::true_type{});
-        for (int j = 0; j < k; ++j)
-          coupling_rows_.middleRows(row0, rows_per_node_).template middleCols<A::nu>(j * nu + off) =
-              rows_k.template middleCols<A::nu>(A::nu * j);
+          product(Jz.template rightCols<4>(), G.template middleRows<4>(A::iq));
+        // Scattered by plain loops: Eigen's dynamic blocks of one or a few rows
+        // cost more in set-up than in copying.
+        for (int r = 0; r < product_rows; ++r) {
+          double* out = coupling_rows_.row(row0 + first_product_row + r).data() + off;
+          for (int j = 0; j < k; ++j)
+            for (int c = 0; c < A::nu; ++c) out[j * nu + c] = written ? rows_k(r, A::nu * j + c) : 0.0;
+        }
       });
     }
     // Node k's rows depend on the inputs before k only, the first k·nu columns:
