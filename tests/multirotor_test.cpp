@@ -2,8 +2,9 @@
 // (lateral force at level attitude only for the tilted hexarotor), free fall,
 // yaw torque, torque-free rotation conserving world angular momentum and kinetic
 // energy (body-frame ω, DESIGN.md decision 8), analytic and AD Jacobians
-// against central finite differences and each other, parameter validation, and
-// no heap allocation in dynamics or linearize.
+// against central finite differences and each other, the transposed RK4 stage
+// (StructuredJacobian) against the dense product, parameter validation, and no
+// heap allocation in dynamics or linearize.
 #include <cotrack/math/jacobian.hpp>
 #include <cotrack/model/concepts.hpp>
 #include <cotrack/model/multirotor.hpp>
