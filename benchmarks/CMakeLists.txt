@@ -6,6 +6,10 @@ foreach(source IN LISTS COTRACK_BENCH_SOURCES)
   cotrack_add_executable(bench_${base} ${source})
   target_link_libraries(bench_${base} PRIVATE benchmark::benchmark_main)
 endforeach()
+# The NMPCs bench_nmpc times, each compiled once in its own translation unit
+# (instances/shared_instances.hpp) instead of nine in one file.
+target_link_libraries(bench_nmpc PRIVATE cotrack_bench_instances)
 cotrack_add_executable(qp_solve qp_solve.cpp)
 # Fixed-step closed loop for callgrind (instruction counts per control step).
 cotrack_add_executable(nmpc_profile nmpc_profile.cpp)
+target_link_libraries(nmpc_profile PRIVATE cotrack_bench_instances)

@@ -1,7 +1,7 @@
-// ActiveSetQp on the reference QPs of ../shared/qp (cold; warm from the optimal
+// ActiveSetQp on the reference QPs of tests/data/qp (cold; warm from the optimal
 // working set; warm from a perturbed problem's working set), and a sweep of
 // condensed-MPC-shaped random QPs, n = 40 ... 320. Compare with the DAQP and
-// qpOASES figures in ../shared/qp/README.md.
+// qpOASES figures in tests/data/qp/README.md.
 //
 // "Solve" cases call solve() and so include the Cholesky factorisation of H, as
 // in the NMPC where the Gauss-Newton Hessian changes every step; "Resolve" cases
@@ -24,7 +24,7 @@ using cotrack::QpProblem;
 
 std::string reference_dir() {
   std::string file = __FILE__;
-  return file.substr(0, file.find_last_of('/')) + "/../../shared/qp/";
+  return file.substr(0, file.find_last_of('/')) + "/../tests/data/qp/";
 }
 
 const QpProblem& reference(const char* name) {

@@ -11,6 +11,8 @@
 #include <cmath>
 #include <utility>
 
+#include "shared_instances.hpp"  // the NMPCs timed here are compiled once, in instances/
+
 namespace cotrack::bench {
 
 /// One NMPC in its benchmark closed loop, settled by 20 steps on construction.

@@ -1,32 +1,50 @@
 # Example programs: the closed-loop experiments of thesis chapter 6 and beyond.
-# They share cotrack_examples_common, which compiles each team's NMPC once
-# (common/experiment.hpp says why). With SUNDIALS the plant is CVODE by default;
+# Each links the team libraries it flies (common/experiment.hpp says why), and
+# those link the team's NMPC from instances/. With SUNDIALS the plant is CVODE by default;
 # without it the examples fall back to RK4 (and say so).
 
 cotrack_add_executable(demo demo.cpp)
 # The README's "simulate your own team" snippet (plain library use, RK4 plant).
 cotrack_add_executable(custom_team custom_team.cpp)
 
-add_library(cotrack_examples_common STATIC
-  common/experiment.cpp
-  common/experiment_quadrotor.cpp
-  common/experiment_two_quadrotors.cpp
-  common/experiment_quad_hex.cpp
-  common/experiment_hexarotor.cpp)
+add_library(cotrack_examples_common STATIC common/experiment.cpp)
 target_link_libraries(cotrack_examples_common PUBLIC cotrack::cotrack PRIVATE cotrack_warnings)
 target_include_directories(cotrack_examples_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-if(TARGET cotrack::sundials)
-  target_link_libraries(cotrack_examples_common PRIVATE cotrack::sundials)
-endif()
 
-set(COTRACK_EXAMPLES optimal_config_single optimal_config_dual one_vs_two track_moving timing heterogeneous)
-foreach(example IN LISTS COTRACK_EXAMPLES)
+# One library per team: its closed loops (experiment_<team>.cpp) on its NMPC
+# from instances/. A program links the teams it names in run<...>().
+set(example_teams "quadrotor\;one_quadrotor" "two_quadrotors\;two_quadrotors" "quad_hex\;quad_hex"
+                  "hexarotor\;one_hexarotor")
+foreach(entry IN LISTS example_teams)
+  list(GET entry 0 team)
+  list(GET entry 1 instance)
+  add_library(cotrack_example_team_${team} STATIC common/experiment_${team}.cpp)
+  target_link_libraries(cotrack_example_team_${team} PUBLIC cotrack_examples_common cotrack_instance_${instance}
+                        PRIVATE cotrack_warnings)
+  if(TARGET cotrack::sundials)
+    target_link_libraries(cotrack_example_team_${team} PRIVATE cotrack::sundials)
+  endif()
+endforeach()
+
+# Each program and the teams it flies.
+set(COTRACK_EXAMPLES
+  "optimal_config_single\;quadrotor"
+  "optimal_config_dual\;two_quadrotors"
+  "one_vs_two\;quadrotor\;two_quadrotors"
+  "track_moving\;quadrotor\;two_quadrotors"
+  "timing\;quadrotor\;two_quadrotors"
+  "heterogeneous\;quad_hex\;quadrotor\;hexarotor")
+foreach(entry IN LISTS COTRACK_EXAMPLES)
+  set(teams ${entry})
+  list(POP_FRONT teams example)
   if(TARGET cotrack::sundials)
     cotrack_add_executable(${example} ${example}.cpp SUNDIALS)
   else()
     cotrack_add_executable(${example} ${example}.cpp)
   endif()
-  target_link_libraries(${example} PRIVATE cotrack_examples_common)
+  foreach(team IN LISTS teams)
+    target_link_libraries(${example} PRIVATE cotrack_example_team_${team})
+  endforeach()
 endforeach()
 
 # Shortened runs that assert each experiment's qualitative result (--check

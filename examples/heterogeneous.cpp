@@ -115,7 +115,7 @@ int main(int argc, char** argv) {
     std::vector<double> trP;
     CaseResult& res = results[c];
     int seen = 0, n = 0;
-    run(e, [&](const sim::StepRecord& r) {
+    run<TeamKind::QuadHex, TeamKind::Quadrotor, TeamKind::Hexarotor>(e, [&](const sim::StepRecord& r) {
       const double nan = std::nan("");
       Vec3<double> qp = Vec3<double>::Constant(nan), hp = Vec3<double>::Constant(nan);
       double tilt = nan;

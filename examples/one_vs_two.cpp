@@ -64,7 +64,7 @@ Series closed_loop(TeamKind team, const Options& opt, double duration) {
     e.cameras.push_back(pinhole_camera());
   }
   Series s;
-  run(e, [&](const sim::StepRecord& r) {
+  run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
     s.t.push_back(r.time);
     s.ikf.push_back(r.trace_P);
     s.nmpc.push_back(r.planned_trace_P);

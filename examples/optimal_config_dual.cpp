@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::vector<double> times, dots, traces;
-  const char* plant = run(e, [&](const sim::StepRecord& r) {
+  const char* plant = run<TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
     const double dot = r.agent[0].ray.dot(r.agent[1].ray);
     csv.add(r.time);
     for (int i = 0; i < 2; ++i)

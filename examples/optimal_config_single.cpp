@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
     e.scenario.agents = {a};
 
     sim::StepRecord last;
-    plant = run(e, [&](const sim::StepRecord& r) {
+    plant = run<TeamKind::Quadrotor>(e, [&](const sim::StepRecord& r) {
       const sim::AgentRecord& q = r.agent[0];
       csv.add(double(run_index + 1)).add(r.time).add(q.position).add(r.trace_P).add(r.planned_trace_P);
       csv.add(r.nmpc.cost.total()).add(r.nmpc.cost.perception).add(r.nmpc.cost.reference);

@@ -41,6 +41,10 @@ sim::TargetTrajectory square_walk(double v, double start, double duration) {
 struct Timings {
   std::vector<double> total;
   int over_10ms = 0;
+  int periods = 0;           ///< control periods simulated, the first included
+  int expected_periods = 0;  ///< duration / control period
+  int fallbacks = 0;         ///< steps whose input did not come from a new plan
+  bool times_valid = true;   ///< every step time finite and positive
 };
 
 }  // namespace
@@ -70,10 +74,15 @@ int main(int argc, char** argv) {
       e.cameras.push_back(pinhole_camera());
     }
     Timings& t = timings[agents - 1];
+    const double tau = e.nmpc.control_period > 0 ? e.nmpc.control_period : e.nmpc.horizon / 20;
+    t.expected_periods = static_cast<int>(std::lround(duration / tau));
     bool first = true;
-    run(e, [&](const sim::StepRecord& r) {
+    run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
       steps.add(double(agents)).add(r.time).add(r.nmpc.prepare_us).add(r.nmpc.feedback_us).add(r.step_us());
       steps.add(double(r.nmpc.qp_iterations)).add(double(static_cast<int>(r.nmpc.status))).end_row();
+      ++t.periods;
+      t.fallbacks += r.nmpc.source != InputSource::Plan;
+      t.times_valid = t.times_valid && std::isfinite(r.step_us()) && r.step_us() > 0;
       if (first) {  // the first step allocates nothing but initialises the plan: not a control period
         first = false;
         return;
@@ -114,7 +123,14 @@ int main(int argc, char** argv) {
     s.add("over_10ms_percent_" + n, 100.0 * timings[a].over_10ms / std::max<std::size_t>(1, timings[a].total.size()));
   }
   s.add("simulated_s", duration);
-  // No timing assertion (a shared machine); the check is that both runs happened.
-  s.expect(!timings[0].total.empty() && !timings[1].total.empty(), "both teams ran");
+  // No assertion on the times themselves (a shared machine): the check is that
+  // every period of both runs was timed and planned.
+  for (int a = 0; a < 2; ++a) {
+    const std::string n = std::to_string(a + 1);
+    s.add("fallbacks_" + n, timings[a].fallbacks);
+    s.expect(timings[a].periods == timings[a].expected_periods, "team " + n + " ran every control period");
+    s.expect(timings[a].times_valid, "team " + n + "'s step times are finite and positive");
+    s.expect(timings[a].fallbacks == 0, "team " + n + "'s every input came from a new plan");
+  }
   return s.finish(opt);
 }

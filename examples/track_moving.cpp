@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
   double err2 = 0, max_force = 0, max_rate = 0;
   int samples = 0, visible = 0, lost = 0, steps = 0;
   std::vector<bool> was_in_view(static_cast<std::size_t>(agents), true);
-  const char* plant = run(e, [&](const sim::StepRecord& r) {
+  const char* plant = run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
     csv.add(r.time).add(r.target_position).add(r.estimate_position).add(r.trace_P).add(r.planned_trace_P);
     csv.add(r.nmpc.cost.total()).add(r.nmpc.cost.perception).add(double(static_cast<int>(r.nmpc.status)));
     csv.add(r.step_us());

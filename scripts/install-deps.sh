@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Installs the Debian packages cotrack's build, tests, benchmarks and plots need,
-# skipping those already present. Run as root (or with sudo) on Debian 12.
+# Installs the Debian packages that the build, tests, benchmarks, plots and
+# scripts/build-cost.sh (time) need, skipping those already present. Run as
+# root (or with sudo) on Debian 12.
 set -euo pipefail
 
-packages=(cmake g++ make libeigen3-dev libsundials-dev libbenchmark-dev python3-matplotlib)
+packages=(cmake g++ make libeigen3-dev libsundials-dev libbenchmark-dev python3-matplotlib time)
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

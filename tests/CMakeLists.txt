@@ -15,6 +15,8 @@ foreach(source IN LISTS COTRACK_TEST_SOURCES)
     cotrack_add_executable(${name} ${source})
   endif()
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # The NMPCs the tests share are compiled once (instances/shared_instances.hpp).
+  target_link_libraries(${name} PRIVATE cotrack_shared_instances)
   add_test(NAME ${component} COMMAND ${name})
   set_tests_properties(${component} PROPERTIES TIMEOUT 900)
 endforeach()

@@ -248,7 +248,7 @@ QpProblem random_tiny(int n, int m, unsigned seed, bool psd) {
 std::string reference_dir() {
   std::string file = __FILE__;
   const auto slash = file.find_last_of('/');
-  return (slash == std::string::npos ? std::string(".") : file.substr(0, slash)) + "/../../shared/qp/";
+  return (slash == std::string::npos ? std::string(".") : file.substr(0, slash)) + "/data/qp/";
 }
 
 bool exists(const std::string& path) {
@@ -396,10 +396,7 @@ void test_brute_force() {
 
 void test_reference_files() {
   const std::string dir = reference_dir();
-  if (!exists(dir)) {
-    std::printf("reference QPs not found in %s: skipped\n", dir.c_str());
-    return;
-  }
+  CHECK(exists(dir));  // kept in the repository: missing files are a failure, not a skip
   struct Ref {
     const char* file;
     double objective;
@@ -796,6 +793,7 @@ void test_no_allocation() {
 }  // namespace
 
 int main() {
+  CHECK(cotrack_test::allocation_counter_works());  // the zero-allocation checks below are not blind
   test_known_solutions();
   test_lower_triangle_only();
   test_banded_rows();

@@ -53,6 +53,7 @@ bool finite(const M3& m) { return m.allFinite(); }
 }  // namespace
 
 int main() {
+  CHECK(cotrack_test::allocation_counter_works());  // the zero-allocation checks below are not blind
   const Camera cam;
   CHECK(cam.validate() == CameraStatus::ok);
   CHECK_NEAR(cam.f_z / cam.f_xy, 100.0, 1e-12);

@@ -10,7 +10,14 @@
 // - cholesky_in_place: L Lᵀ = H to 1e-14 ‖H‖ and L equal to Eigen's LLT factor
 //   to 1e-12, for sizes 1 to 161 (partial panels, one panel, several), the
 //   strict upper triangle untouched; the index of the first failing pivot of
-//   an indefinite matrix.
+//   an indefinite matrix;
+// - lower_solve_in_place and lower_transpose_solve_in_place: L X = B and
+//   Lᵀ X = B against Eigen's triangular solves, to 1e-12 relative, for sizes 1
+//   to 641 (the eight-agent QP) and 1 to 300 right-hand sides (every remainder
+//   of the panels and of the stage's chunks), inside a larger array whose other
+//   entries keep their contents; neither allocates (malloc-level count).
+#include "alloc_counter.hpp"
+
 #include <cotrack/solve/detail/dense_cholesky.hpp>
 
 #include <Eigen/Cholesky>
@@ -100,9 +107,39 @@ void check_indefinite(int n, int bad) {
   Eigen::MatrixXd a = L * d.asDiagonal() * L.transpose();
   CHECK_NEAR(detail::cholesky_in_place(a, 1e-12), bad, 0);
 }
+void check_triangular_solves(int n, int cols) {
+  const Eigen::MatrixXd L = random_spd(n).llt().matrixL();
+  const Eigen::MatrixXd B = cotrack_test::random_normal_matrix(rng, n, cols);
+  // X inside a larger array (leading dimension n + 3, a NaN column either side).
+  Eigen::MatrixXd storage = Eigen::MatrixXd::Constant(n + 3, cols + 2, kNan);
+  auto X = storage.block(1, 1, n, cols);
+  X = B;
+  long allocations = 0;
+  {
+    cotrack_test::AllocationCounter count;
+    detail::lower_solve_in_place(L.data(), n, n, X.data(), static_cast<int>(storage.outerStride()), cols);
+    allocations += count.allocations();
+  }
+  const Eigen::MatrixXd expected = L.triangularView<Eigen::Lower>().solve(B);
+  CHECK(((X - expected).norm() <= 1e-12 * (1 + expected.norm())));
+  X = B;
+  {
+    cotrack_test::AllocationCounter count;
+    detail::lower_transpose_solve_in_place(L.data(), n, n, X.data(), static_cast<int>(storage.outerStride()), cols);
+    allocations += count.allocations();
+  }
+  const Eigen::MatrixXd expected_t = L.transpose().triangularView<Eigen::Upper>().solve(B);
+  CHECK(((X - expected_t).norm() <= 1e-12 * (1 + expected_t.norm())));
+  CHECK(allocations == 0);
+  // Nothing outside X was written.
+  CHECK(storage.row(0).array().isNaN().all());
+  CHECK(storage.bottomRows(2).array().isNaN().all());
+  CHECK(storage.col(0).array().isNaN().all() && storage.col(cols + 1).array().isNaN().all());
+}
 }  // namespace
 
 int main() {
+  CHECK(cotrack_test::allocation_counter_works());
   for (int n : {1, 2, 7, 8, 9, 15, 16, 17, 33, 63, 64, 65, 80, 129, 161}) {
     check_outer_product<16, false>(n, 16);
     check_outer_product<16, true>(n, 16);
@@ -116,5 +153,7 @@ int main() {
   check_indefinite(40, 0);
   check_indefinite(40, 17);
   check_indefinite(40, 39);
+  for (int n : {1, 7, 31, 32, 33, 65, 100, 641})
+    for (int cols : {1, 5, 64, 65, 300}) check_triangular_solves(n, cols);
   return cotrack_test::report("dense_cholesky");
 }

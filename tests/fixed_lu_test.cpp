@@ -69,12 +69,14 @@ int main() {
   CHECK_MATRIX_NEAR(identity.solve(b), b, 0.0);
 
   // Singular and non-finite matrices are reported; their solutions are not finite.
+  // This singular matrix eliminates exactly (small integers), so its last
+  // pivot is exactly zero: compute() must say so, and solve() must not return a
+  // plausible answer to the system it cannot solve.
   Mat3<double> singular = a;
   singular.row(2) = singular.row(0) + singular.row(1);
   const Vec3<double> outside_range(1, 2, 4);  // row 2 of the system contradicts rows 0 + 1
-  const bool singular_regular = lu.compute(singular);
-  const Vec3<double> xs = lu.solve(outside_range);
-  CHECK(!singular_regular || !xs.allFinite() || (singular * xs - outside_range).norm() > 1e-6);
+  CHECK(!lu.compute(singular));
+  CHECK(!lu.solve(outside_range).allFinite());
   Mat3<double> zero = Mat3<double>::Zero();
   CHECK(!lu.compute(zero));
   CHECK(!lu.solve(b).allFinite());

@@ -357,6 +357,7 @@ void test_no_allocation() {
 }  // namespace
 
 int main() {
+  CHECK(cotrack_test::allocation_counter_works());  // the zero-allocation checks below are not blind
   test_nees(ConstantPosition{.noise_scale = 0.1}, "ConstantPosition", 1001);
   test_nees(ConstantVelocity{.noise_scale = 0.1}, "ConstantVelocity", 1002);
   test_nees(ConstantAcceleration{.noise_scale = 0.1}, "ConstantAcceleration", 1003);

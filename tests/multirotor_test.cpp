@@ -123,6 +123,7 @@ void check_jacobians(const Multirotor<NR>& model, unsigned seed) {
 }  // namespace
 
 int main() {
+  CHECK(cotrack_test::allocation_counter_works());  // the zero-allocation checks below are not blind
   const Multirotor<4> quad = presets::thesis_quadrotor();
   const Multirotor<6> hex = presets::tilted_hexarotor();
   CHECK(quad.status() == MultirotorStatus::ok);

@@ -22,6 +22,7 @@
 #include <limits>
 
 #include "check.hpp"
+#include "shared_instances.hpp"  // the NMPCs used here are compiled once, in instances/
 
 using namespace cotrack;
 
@@ -184,6 +185,7 @@ void settings_are_validated() {
 }  // namespace
 
 int main() {
+  CHECK(cotrack_test::allocation_counter_works());  // the zero-allocation checks below are not blind
   agents_keep_the_minimum_distance();
   agents_that_start_too_close_separate();
   obstacle_surface_stops_the_agent();

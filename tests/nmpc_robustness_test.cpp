@@ -1,10 +1,9 @@
-// Specification of TrackingNmpc's promises to a flight controller: the control
-// step allocates nothing; whatever the input, the returned rates and forces are
-// finite and within their bounds and the status says how they were obtained; bad
-// input is rejected without corrupting the plan, and the next valid call
-// recovers; a quadrotor at its reference holds it; a heterogeneous team runs.
-#include "alloc_counter.hpp"
-
+// Specification of TrackingNmpc's promises to a flight controller (that the
+// control step allocates nothing is nmpc_allocation_test's): whatever the
+// input, the returned rates and forces are finite and within their bounds and
+// the status says how they were obtained; bad input is rejected without
+// corrupting the plan, and the next valid call recovers; a quadrotor at its
+// reference holds it; a heterogeneous team runs.
 #include <cotrack/integrate/rk4.hpp>
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/target.hpp>
@@ -13,8 +12,11 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <stdexcept>
+#include <string>
 
 #include "check.hpp"
+#include "shared_instances.hpp"  // the NMPCs used here are compiled once, in instances/
 
 using namespace cotrack;
 
@@ -23,12 +25,13 @@ using Hex = Multirotor<6>;
 using Solo = Team<Quad>;
 using Mixed = Team<Quad, Hex>;
 template class cotrack::Team<Quad, Hex>;
-template class cotrack::TrackingNmpc<Solo, ConstantPosition, 20>;
-template class cotrack::TrackingNmpc<Mixed, ConstantVelocity, 20>;
 
 namespace {
 
 constexpr int N = 20;
+/// Fallbacks allowed among the 1000 random states (1 measured; the test prints
+/// the count).
+constexpr int kMaxRandomStateFallbacks = 10;
 
 /// Rates and forces of every agent within their bounds (to rounding) and finite.
 template <class Nmpc>
@@ -45,37 +48,6 @@ bool commands_within_bounds(const Nmpc& nmpc) {
          (force.array() <= p.gamma_max.array() + 1e-9).all();
   });
   return ok;
-}
-
-void no_allocation_in_the_control_step() {
-  NmpcSettings settings;
-  settings.perception_weight = 10;
-  TrackingNmpc<Solo, ConstantPosition, N> nmpc(Solo(presets::thesis_quadrotor()), ConstantPosition{}, settings);
-  nmpc.set_static_target(Vec3<double>(0.2, 0.1, 0));
-  Vec<double, 17> x = presets::thesis_quadrotor().hover_state(Vec3<double>(0.5, 0, 2));
-  const Mat3<double> P0 = Mat3<double>::Identity() * 1e-2;
-  nmpc.step(x, P0);  // first call initialises the plan
-  long worst = 0;
-  for (int i = 0; i < 20; ++i) {
-    x = nmpc.planned_states()[1];
-    x(0) += 1e-3 * i;
-    cotrack_test::AllocationCounter count;
-    const NmpcStatus s = nmpc.prepare();
-    const NmpcResult r = nmpc.feedback(x, P0);
-    worst = std::max(worst, count.allocations());
-    CHECK(s == NmpcStatus::Ok);
-    CHECK(r.status == NmpcStatus::Ok);
-  }
-  // Rejected input and the fallback path allocate nothing either.
-  Vec<double, 17> bad = x;
-  bad(5) = std::numeric_limits<double>::quiet_NaN();
-  {
-    cotrack_test::AllocationCounter count;
-    nmpc.step(bad, P0);
-    worst = std::max(worst, count.allocations());
-  }
-  std::printf("allocations in 21 control steps: %ld\n", worst);
-  CHECK(worst == 0);
 }
 
 void hover_holds_without_perception() {
@@ -110,7 +82,7 @@ void random_states_never_leave_the_bounds() {
   nmpc.set_static_target(Vec3<double>::Zero());
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> unit(-1, 1);
-  int violations = 0, relaxed = 0, fallbacks = 0;
+  int violations = 0, plan_violations = 0, relaxed = 0, fallbacks = 0, inaccurate = 0, capped = 0;
   for (int trial = 0; trial < 1000; ++trial) {
     Vec<double, 17> x;
     x.head<3>() = Vec3<double>(3 * unit(rng), 3 * unit(rng), 2 + 2 * unit(rng));
@@ -127,15 +99,40 @@ void random_states_never_leave_the_bounds() {
     if ((gamma0.array() >= quad.params.gamma_min.array()).all() &&
         (gamma0.array() <= quad.params.gamma_max.array()).all())
       CHECK_MATRIX_NEAR(nmpc.force_command(), (gamma0 + nmpc.interval() * nmpc.rate_command()).eval(), 1e-9);
+    // The clipped commands are within bounds by construction; what the QP
+    // promises is that the plan itself is: u_k within the rate bounds and, where
+    // the force rows were not relaxed, γ_k within the force bounds, to the
+    // tolerance NmpcSettings::plan_force_tolerance (1e-6 N) that separates Ok
+    // from QpInaccurate. A capped QP (QpIterationLimit) promises neither.
+    if (res.status == NmpcStatus::Ok) {
+      constexpr double tol = 1e-6 + 1e-9;
+      for (int k = 0; k < N; ++k) {
+        const Vec<double, 4>& u = nmpc.planned_inputs()[static_cast<std::size_t>(k)];
+        if ((u.array() < quad.params.rate_min.array() - tol).any() ||
+            (u.array() > quad.params.rate_max.array() + tol).any())
+          ++plan_violations;
+        const Vec<double, 4> gamma = nmpc.planned_states()[static_cast<std::size_t>(k + 1)].segment<4>(13);
+        if (!res.bounds_relaxed && ((gamma.array() < quad.params.gamma_min.array() - tol).any() ||
+                                    (gamma.array() > quad.params.gamma_max.array() + tol).any()))
+          ++plan_violations;
+      }
+    }
+    inaccurate += res.status == NmpcStatus::QpInaccurate;
+    capped += res.status == NmpcStatus::QpIterationLimit;
     relaxed += res.bounds_relaxed;
     fallbacks += res.source != InputSource::Plan;
     if (res.source != InputSource::Plan && fallbacks < 6)
       std::printf("  fallback: %s (qp %s after %d iterations)\n", to_string(res.status), to_string(res.qp_status),
                   res.qp_iterations);
   }
-  std::printf("1000 random states: %d bound violations, %d with relaxed force rows, %d fallbacks\n", violations,
-              relaxed, fallbacks);
+  std::printf("1000 random states: %d bound violations, %d plan bound violations (of Ok results), %d with relaxed "
+              "force rows, %d fallbacks, %d QPs capped, %d inaccurate\n",
+              violations, plan_violations, relaxed, fallbacks, capped, inaccurate);
   CHECK(violations == 0);
+  CHECK(plan_violations == 0);
+  // Most of these states are far from anything a flight would see, but the
+  // controller must still solve them: a fallback is the exception.
+  CHECK(fallbacks <= kMaxRandomStateFallbacks);
   CHECK(relaxed > 0);  // the set really contained unreachable force bounds
 }
 
@@ -161,11 +158,18 @@ void bad_input_is_rejected_and_recovered_from() {
   CHECK(r.status == NmpcStatus::Ok);
   const auto plan_before = nmpc.planned_inputs();
 
+  // Each rejected call follows the stored plan: the j-th applies its input j
+  // (control period = h, so one shift per call), not the same input again.
+  int rejected = 0;
   auto expect_rejected = [&](const Vec<double, 17>& state, const Mat3<double>& P, NmpcStatus expected) {
     const NmpcResult bad = nmpc.step(state, P);
+    ++rejected;
     CHECK(bad.status == expected);
     CHECK(bad.source == InputSource::ShiftedPlan);
     CHECK(commands_within_bounds(nmpc));
+    const Vec<double, 4> planned =
+        plan_before[static_cast<std::size_t>(rejected)].cwiseMax(quad.params.rate_min).cwiseMin(quad.params.rate_max);
+    CHECK_MATRIX_NEAR(nmpc.rate_command(), planned, 1e-9);
   };
   expect_rejected(nan_state, P0, NmpcStatus::InvalidState);
   Vec<double, 17> unnormalised = x;
@@ -180,14 +184,20 @@ void bad_input_is_rejected_and_recovered_from() {
   Mat3<double> asymmetric = P0;
   asymmetric(0, 1) = 1e-3;
   expect_rejected(x, asymmetric, NmpcStatus::InvalidCovariance);
+  // A rejected target prediction leaves a stale one: every step falls back
+  // (InvalidTarget) until a valid prediction is set.
   Mat<double, 3, N + 1> nan_target = Mat<double, 3, N + 1>::Zero();
   nan_target(1, 7) = nan;
   CHECK(nmpc.set_target_prediction(nan_target) == NmpcStatus::InvalidTarget);
+  expect_rejected(x, P0, NmpcStatus::InvalidTarget);
   CHECK(nmpc.set_static_target(Vec3<double>(0, nan, 0)) == NmpcStatus::InvalidTarget);
+  expect_rejected(x, P0, NmpcStatus::InvalidTarget);
 
-  // Rejected calls left the plan as the shift made it: inputs are the old plan's, shifted.
-  for (int k = 0; k + 1 < N; ++k) CHECK(!nmpc.planned_inputs()[k].hasNaN());
-  (void)plan_before;
+  // The rejected calls changed nothing but the plan's clock: its inputs are the
+  // old plan's, shifted by one period per call.
+  for (int k = 0; k + rejected < N; ++k)
+    CHECK(nmpc.planned_inputs()[static_cast<std::size_t>(k)] == plan_before[static_cast<std::size_t>(k + rejected)]);
+  CHECK(nmpc.set_static_target(Vec3<double>::Zero()) == NmpcStatus::Ok);
 
   // A slightly unnormalised quaternion (float round-off) is accepted and normalised.
   Vec<double, 17> almost = x;
@@ -213,6 +223,47 @@ void bad_input_is_rejected_and_recovered_from() {
   CHECK(r.source == InputSource::Plan);
   CHECK(!r.bounds_relaxed);
   CHECK(commands_within_bounds(nmpc));
+}
+
+void invalid_obstacles_and_settings_are_refused() {
+  NmpcSettings settings;
+  settings.perception_weight = 10;
+  settings.max_obstacles = 1;
+  settings.distance_constraints.enabled = true;
+  const Quad quad = presets::thesis_quadrotor();
+  TrackingNmpc<Solo, ConstantPosition, N> nmpc(Solo(quad), ConstantPosition{}, settings);
+  nmpc.set_static_target(Vec3<double>::Zero());
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  const SphereObstacle far{Vec3<double>(5, 5, 2), 0.5};
+  CHECK(nmpc.set_obstacles(&far, 1));
+  for (const SphereObstacle& bad : {SphereObstacle{Vec3<double>(nan, 0, 2), 0.5},
+                                    SphereObstacle{Vec3<double>(1, 0, 2), -0.5},
+                                    SphereObstacle{Vec3<double>(1, 0, 2), inf},
+                                    SphereObstacle{Vec3<double>(1, 0, 2), nan}})
+    CHECK(!nmpc.set_obstacles(&bad, 1));
+  // The refused obstacles changed nothing: the distance rows still solve.
+  Vec<double, 17> x = quad.hover_state(Vec3<double>(0.3, 0, 2));
+  for (int i = 0; i < 10; ++i) {
+    const NmpcResult r = nmpc.step(x, Mat3<double>::Identity() * 1e-2);
+    CHECK(r.status == NmpcStatus::Ok);
+    x = nmpc.planned_states()[1];
+  }
+  // Non-finite settings are refused at construction with a message.
+  auto refused = [&](auto edit) {
+    NmpcSettings s;
+    edit(s);
+    try {
+      TrackingNmpc<Solo, ConstantPosition, N> bad(Solo(quad), ConstantPosition{}, s);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what()).find("cotrack::TrackingNmpc") != std::string::npos;
+    }
+    return false;
+  };
+  CHECK(refused([&](NmpcSettings& s) { s.variance_guard = inf; }));
+  CHECK(refused([&](NmpcSettings& s) { s.information_floor = inf; }));
+  CHECK(refused([&](NmpcSettings& s) { s.avoidance.weight = inf; }));
+  CHECK(refused([&](NmpcSettings& s) { s.quaternion_tolerance = inf; }));
+  CHECK(!refused([](NmpcSettings&) {}));
 }
 
 void heterogeneous_team_runs() {
@@ -242,10 +293,10 @@ void heterogeneous_team_runs() {
 }  // namespace
 
 int main() {
-  no_allocation_in_the_control_step();
   hover_holds_without_perception();
   random_states_never_leave_the_bounds();
   bad_input_is_rejected_and_recovered_from();
+  invalid_obstacles_and_settings_are_refused();
   heterogeneous_team_runs();
   return cotrack_test::report("nmpc_robustness");
 }

@@ -162,12 +162,9 @@ void test_bad_files() {
 
 void test_reference_files() {
   std::string file = __FILE__;
-  const std::string dir = file.substr(0, file.find_last_of('/')) + "/../../shared/qp/";
+  const std::string dir = file.substr(0, file.find_last_of('/')) + "/data/qp/";
   struct stat st;
-  if (stat(dir.c_str(), &st) != 0) {
-    std::printf("reference QPs not found in %s: skipped\n", dir.c_str());
-    return;
-  }
+  CHECK(stat(dir.c_str(), &st) == 0);  // kept in the repository: missing files are a failure, not a skip
   const char* names[] = {"quad_nu4.qp", "quad_nu8.qp", "di_nu4.qp", "di_nu8.qp"};
   const int sizes[] = {80, 160, 80, 160};
   for (int i = 0; i < 4; ++i) {

@@ -358,6 +358,7 @@ void test_no_allocation() {
 }  // namespace
 
 int main() {
+  CHECK(cotrack_test::allocation_counter_works());  // the zero-allocation checks below are not blind
   test_linear_oscillator();
   test_autonomous();
   test_rigid_body_sensitivities();

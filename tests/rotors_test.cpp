@@ -5,6 +5,8 @@
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/rotors.hpp>
 
+#include <Eigen/SVD>
+
 #include <cmath>
 #include <limits>
 #include <numbers>

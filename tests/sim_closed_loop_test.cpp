@@ -24,6 +24,7 @@
 #include <stdexcept>
 
 #include "check.hpp"
+#include "shared_instances.hpp"  // the NMPCs used here are compiled once, in instances/
 
 using namespace cotrack;
 using namespace cotrack::sim;
@@ -150,7 +151,8 @@ void violations_are_the_plans() {
   // StepRecord's force and rate violations measure the plan's u_0 before the
   // NMPC clips its commands (which are within bounds by construction): recomputed
   // here from planned_inputs() after every step, through a 2 N s blow. The QP
-  // enforces both bounds, so they stay at solver tolerance.
+  // enforces both bounds, so they stay at solver tolerance, and a plan within
+  // them reaches the rotors unclipped.
   Scenario s = hover_scenario(V3::Zero(), 3.0);
   s.disturbances.add({.time = 1.0, .agent = 0, .kind = DisturbanceKind::ForceImpulse, .vector = V3(2.0, 0, 0)});
   NmpcSettings n;
@@ -158,7 +160,8 @@ void violations_are_the_plans() {
   ClosedLoop<Solo, ConstantPosition> loop(solo(), ConstantPosition{.noise_scale = kQ}, ConstantPosition{.noise_scale = kQ},
                                           s, n);
   const auto& p = loop.plant().team().agent<0>().params;
-  double worst_mismatch = 0, worst_violation = 0, command_outside = 0;
+  double worst_mismatch = 0, worst_violation = 0, command_change = 0;
+  int plans_within_bounds = 0;
   bool moved = false;
   while (!loop.done()) {
     const Vec<double, 4> gamma = loop.state().segment<4>(Multirotor<4>::ig);
@@ -171,14 +174,20 @@ void violations_are_the_plans() {
       worst_mismatch = std::max({worst_mismatch, std::abs(rate - r.agent[0].rate_violation),
                                  std::abs(force - r.agent[0].force_violation)});
     worst_violation = std::max({worst_violation, r.agent[0].rate_violation, r.agent[0].force_violation});
-    const Vec<double, 4> cmd = loop.nmpc().rate_command();
-    command_outside = std::max({command_outside, (cmd - p.rate_max).maxCoeff(), (p.rate_min - cmd).maxCoeff()});
+    // Clipping is there for bad plans only: a plan within its bounds is sent as
+    // it is (the command is the plan's u_0 to rounding). The measured γ is the
+    // one the NMPC saw: the plant's state before the step.
+    if (r.nmpc.source == InputSource::Plan && rate == 0 && force == 0) {
+      command_change = std::max(command_change, (loop.nmpc().rate_command() - u0).cwiseAbs().maxCoeff());
+      ++plans_within_bounds;
+    }
     moved = moved || r.agent[0].velocity.norm() > 0.5;
   }
   CHECK(moved);  // the blow did act (2 N s on 1.39 kg: 1.4 m/s)
   CHECK(worst_mismatch < 1e-12);
   CHECK(worst_violation < 1e-6);
-  CHECK(command_outside <= 0);
+  CHECK(plans_within_bounds > 0);
+  CHECK(command_change < 1e-9);
 }
 
 void rejects_bad_scenarios() {

@@ -15,14 +15,13 @@
 #include <vector>
 
 #include "check.hpp"
+#include "shared_instances.hpp"  // the NMPCs used here are compiled once, in instances/
 
 using namespace cotrack;
 
 using Quad = Multirotor<4>;
 using Solo = Team<Quad>;
 using Duo = HomogeneousTeam<Quad, 2>;
-template class cotrack::TrackingNmpc<Solo, ConstantPosition, 20>;
-template class cotrack::TrackingNmpc<Duo, ConstantPosition, 10>;
 template class cotrack::CoupledStep<Duo, ConstantVelocity>;
 template class cotrack::AgentCondensing<17, 4, 6, 10>;
 

@@ -3,12 +3,14 @@
 // experiment (which team, cameras, scenario, NMPC settings, filter and plant)
 // and run(), which simulates it and calls an observer every control period.
 //
-// Why a facade: each team's NMPC and closed loop cost minutes of compilation
-// (README, Build time). The four teams the examples use are instantiated
-// once each, in experiment_<team>.cpp of the cotrack_examples_common library,
-// instead of once per example program.
+// Why a facade: each team's NMPC and closed loop are large instantiations
+// (README, Build time). The NMPCs are compiled once each in instances/, the
+// closed loops of each team once in experiment_<team>.cpp (a library per team,
+// cotrack_example_team_<team>), and a program names the teams it flies, so it
+// builds and links only those.
 
 #include <functional>
+#include <stdexcept>
 #include <vector>
 
 #include <cotrack/model/camera.hpp>
@@ -54,8 +56,30 @@ struct Experiment {
 /// Called after every control period.
 using Observer = std::function<void(const cotrack::sim::StepRecord&)>;
 
-/// Simulates `e` to the end of its scenario. Returns the plant integrator's
-/// name ("cvode" or "rk4"). Throws std::invalid_argument for an invalid set-up.
-const char* run(const Experiment& e, const Observer& observer);
+namespace detail {
+/// Simulates `e` with the team of kind K (defined in experiment_<team>.cpp).
+template <TeamKind K>
+const char* run_kind(const Experiment& e, const Observer& observer);
+template <>
+const char* run_kind<TeamKind::Quadrotor>(const Experiment& e, const Observer& observer);
+template <>
+const char* run_kind<TeamKind::TwoQuadrotors>(const Experiment& e, const Observer& observer);
+template <>
+const char* run_kind<TeamKind::QuadHex>(const Experiment& e, const Observer& observer);
+template <>
+const char* run_kind<TeamKind::Hexarotor>(const Experiment& e, const Observer& observer);
+}  // namespace detail
+
+/// Simulates `e` to the end of its scenario with its team, which must be one of
+/// Kinds: the teams this program links (examples/CMakeLists.txt). Returns the
+/// plant integrator's name ("cvode" or "rk4"). Throws std::invalid_argument for
+/// an invalid set-up or a team the program was not built for.
+template <TeamKind... Kinds>
+const char* run(const Experiment& e, const Observer& observer) {
+  const char* plant = nullptr;
+  ((e.team == Kinds && (plant = detail::run_kind<Kinds>(e, observer)) != nullptr) || ...);
+  if (plant == nullptr) throw std::invalid_argument("cotrack_examples::run: this program is not built for that team");
+  return plant;
+}
 
 }  // namespace cotrack_examples

@@ -4,7 +4,8 @@
 #include "run_team.hpp"
 
 namespace cotrack_examples::detail {
-const char* run_hexarotor(const Experiment& e, const Observer& observer) {
+template <>
+const char* run_kind<TeamKind::Hexarotor>(const Experiment& e, const Observer& observer) {
   return run_team(cotrack::Team<cotrack::Multirotor<6>>(cotrack::presets::tilted_hexarotor()), e, observer);
 }
 }  // namespace cotrack_examples::detail

@@ -1,10 +1,11 @@
-// A thesis quadrotor and a tilted hexarotor: the heterogeneous team's NMPC.
+// A thesis quadrotor and a tilted hexarotor: the heterogeneous team's closed loops.
 #include <cotrack/model/presets.hpp>
 
 #include "run_team.hpp"
 
 namespace cotrack_examples::detail {
-const char* run_quad_hex(const Experiment& e, const Observer& observer) {
+template <>
+const char* run_kind<TeamKind::QuadHex>(const Experiment& e, const Observer& observer) {
   return run_team(cotrack::Team<cotrack::Multirotor<4>, cotrack::Multirotor<6>>(cotrack::presets::thesis_quadrotor(),
                                                                               cotrack::presets::tilted_hexarotor()),
                   e, observer);

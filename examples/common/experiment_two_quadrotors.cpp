@@ -1,10 +1,11 @@
-// Two identical thesis quadrotors: the examples' only instantiation of the two-quadrotor NMPC.
+// Two identical thesis quadrotors: their closed loops.
 #include <cotrack/model/presets.hpp>
 
 #include "run_team.hpp"
 
 namespace cotrack_examples::detail {
-const char* run_two_quadrotors(const Experiment& e, const Observer& observer) {
+template <>
+const char* run_kind<TeamKind::TwoQuadrotors>(const Experiment& e, const Observer& observer) {
   using cotrack::presets::thesis_quadrotor;
   return run_team(cotrack::HomogeneousTeam<cotrack::Multirotor<4>, 2>(thesis_quadrotor(), thesis_quadrotor()), e,
                   observer);

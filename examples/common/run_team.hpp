@@ -1,7 +1,7 @@
 #pragma once
 // Template part of the examples' facade: builds ClosedLoop for one team type
 // with the experiment's filter model and plant, and runs it. Included only by
-// experiment_<team>.cpp, so each team's NMPC is compiled once.
+// experiment_<team>.cpp; the team's NMPC itself is compiled in instances/.
 
 #include <stdexcept>
 
@@ -12,6 +12,7 @@
 #endif
 
 #include "experiment.hpp"
+#include "shared_instances.hpp"
 
 namespace cotrack_examples::detail {
 

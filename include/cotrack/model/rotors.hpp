@@ -29,8 +29,7 @@
 #include <cmath>
 #include <cstddef>
 
-#include <Eigen/SVD>
-
+#include "cotrack/math/small_svd.hpp"
 #include "cotrack/math/types.hpp"
 
 namespace cotrack {
@@ -129,25 +128,27 @@ RotorStatus validate(const std::array<Rotor, N>& rotors) {
 
 /// Rank of W = [G_f; G_t]: 6 means fully actuated (force and torque independent),
 /// 4 is a collinear-rotor quadrotor/hexarotor. Singular values below
-/// tol · σ_max count as zero. Setup-time helper (SVD).
+/// tol · σ_max count as zero. Setup-time helper (SVD, math/small_svd.hpp).
 template <int NR>
 int actuation_rank(const Allocation<NR>& a, double tol = 1e-9) {
-  const Eigen::JacobiSVD<Mat<double, 6, NR>> svd(a.wrench_matrix());
-  const auto& s = svd.singularValues();
-  if (s.size() == 0 || !(s(0) > 0)) return 0;
-  int rank = 0;
-  for (int i = 0; i < s.size(); ++i)
-    if (s(i) > tol * s(0)) ++rank;
-  return rank;
+  const Mat<double, 6, NR> W = a.wrench_matrix();
+  return small_svd(W.data(), 6, NR, 6).rank(tol);
 }
+
+/// Singular values of W at or below this fraction of the largest are taken as
+/// zero by least_norm_forces (a planar hexarotor's two zero ones come out of the
+/// SVD at about 1e-16 of the largest).
+inline constexpr double kLeastNormTolerance = 1e-12;
 
 /// Least-norm rotor forces γ = W⁺ w for a body wrench w = [F_B; τ_B] [N; N m]
 /// (the least-squares solution if w is not attainable). No bounds applied.
 /// Setup-time helper (SVD), e.g. for hover forces or a feasibility check.
 template <int NR>
 Vec<double, NR> least_norm_forces(const Allocation<NR>& a, const Vec<double, 6>& wrench) {
-  const Eigen::JacobiSVD<Mat<double, 6, NR>> svd(a.wrench_matrix(), Eigen::ComputeFullU | Eigen::ComputeFullV);
-  return svd.solve(wrench);
+  const Mat<double, 6, NR> W = a.wrench_matrix();
+  Vec<double, NR> gamma;
+  small_svd(W.data(), 6, NR, 6).solve(wrench.data(), gamma.data(), kLeastNormTolerance);
+  return gamma;
 }
 
 /// Quadratic propeller model γ = c_f ω², reaction torque c_τ ω², with speed and

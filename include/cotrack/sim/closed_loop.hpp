@@ -67,81 +67,13 @@ class ClosedLoop {
   /// at the true target position plus a filter_initial_sigma error). Throws
   /// std::invalid_argument for an inconsistent scenario or invalid settings.
   ClosedLoop(const TeamT& team, const NmpcTarget& nmpc_target, const FilterTarget& filter_target, Scenario scenario,
-             const NmpcSettings& settings)
-      : scenario_(checked(std::move(scenario), team)),
-        settings_(settings),
-        nmpc_(nmpc_team(team, scenario_, settings), nmpc_target, settings),
-        filter_(filter_target, initial_mean(scenario_), initial_covariance(scenario_)),
-        plant_(team, scenario_.plant),
-        noise_(scenario_.seed * 0x9E3779B97F4A7C15ULL + 7) {
-    tau_ = settings.control_period > 0 ? settings.control_period : settings.horizon / N;
-    for (int i = 0; i < K; ++i) {
-      const AgentSetup& a = scenario_.agents[static_cast<std::size_t>(i)];
-      cameras_.emplace_back(team.cameras[static_cast<std::size_t>(i)], i, a.camera,
-                            scenario_.seed * 1000003ULL + static_cast<std::uint64_t>(i) + 1);
-      if (!nmpc_.set_weights(i, a.weights))
-        throw std::invalid_argument("cotrack::sim::ClosedLoop: invalid reference weights for agent " +
-                                    std::to_string(i));
-    }
-    std::array<Vec3<double>, K> start;
-    for (int i = 0; i < K; ++i) start[static_cast<std::size_t>(i)] = scenario_.agents[static_cast<std::size_t>(i)].initial_position;
-    x_ = team.hover_state(start);
-    TeamT::for_each_agent([&](auto I) {
-      using A = typename TeamT::template Agent<I>;
-      x_.template segment<4>(TeamT::template x_offset<I> + A::iq) =
-          quat_normalized<double>(scenario_.agents[static_cast<std::size_t>(I)].initial_attitude);
-    });
-    perception_on_ = scenario_.perception_start <= 0;
-    if (!perception_on_) nmpc_.set_perception(PerceptionObjective::None, settings.perception_weight);
-  }
+             const NmpcSettings& settings);
 
   /// True once the scenario's duration has been simulated.
   bool done() const { return time_ >= scenario_.duration - 1e-9; }
 
   /// Simulates one control period (file comment) and describes it.
-  const StepRecord& step() {
-    StepRecord& r = record_;
-    r = StepRecord{};
-    r.time = time_;
-    r.agents = K;
-    r.disturbances = scenario_.disturbances.due(time_ + 1e-9, [&](const Disturbance& d) { plant_.apply(d, x_); });
-    fill_agents(r);
-    image_and_fuse(r);
-
-    if (!perception_on_ && time_ >= scenario_.perception_start - 1e-9) {
-      nmpc_.set_perception(settings_.perception, settings_.perception_weight);
-      perception_on_ = true;
-    }
-    r.perception_on = perception_on_;
-    set_references(r);
-    Mat<double, FilterTarget::dim, N + 1> means;
-    filter_.template extrapolate<N>(nmpc_.interval(), means);
-    nmpc_.set_target_prediction(means.template topRows<3>());
-    const Mat<double, NmpcTarget::dim, NmpcTarget::dim> P0 =
-        filter_.covariance().template topLeftCorner<NmpcTarget::dim, NmpcTarget::dim>();
-    r.estimate_position = filter_.position();
-    if constexpr (FilterTarget::dim >= 6) r.estimate_velocity = filter_.mean().template segment<3>(3);
-    r.estimate_covariance = filter_.position_covariance();
-    r.trace_P = r.estimate_covariance.trace();
-
-    r.nmpc = nmpc_.step(measured_state(), P0);
-    r.planned_trace_P = nmpc_.planned_covariance(1).template topLeftCorner<3, 3>().trace();
-    r.planned_trace_P_end = nmpc_.planned_covariance(N).template topLeftCorner<3, 3>().trace();
-    // The plan's u_0 for the violations (the fallbacks' inputs when there is no plan).
-    const Input planned = r.nmpc.source == InputSource::Hover ? nmpc_.rate_command() : nmpc_.planned_inputs()[0];
-    const Input u = applied_rates(r, nmpc_.rate_command(), planned);
-
-    const int m = scenario_.camera_samples_per_period;
-    const double dt = tau_ / m;
-    for (int j = 0; j < m; ++j) {
-      const PlantStatus ps = plant_.advance(x_, u, dt);
-      if (ps != PlantStatus::Ok && r.plant == PlantStatus::Ok) r.plant = ps;
-      time_ = r.time + (j + 1) * dt;
-      note(r, filter_.predict(dt));
-      if (j + 1 < m) image_and_fuse(r);
-    }
-    return r;
-  }
+  const StepRecord& step();
 
   /// Steps until done(), calling observer(const StepRecord&) after each period;
   /// returns the number of periods.
@@ -342,5 +274,87 @@ class ClosedLoop {
   bool perception_on_ = true;
   StepRecord record_{};
 };
+
+// Defined outside the class so that they are not inline: with
+// `extern template class ClosedLoop<...>;` a translation unit links an
+// instantiation made elsewhere instead of compiling the loop again.
+
+template <class TeamT, TargetMotionModel NmpcTarget, TargetMotionModel FilterTarget, int N,
+          template <class> class Integrator>
+ClosedLoop<TeamT, NmpcTarget, FilterTarget, N, Integrator>::ClosedLoop(const TeamT& team, const NmpcTarget& nmpc_target,
+                                                                  const FilterTarget& filter_target, Scenario scenario,
+                                                                  const NmpcSettings& settings)
+    : scenario_(checked(std::move(scenario), team)),
+      settings_(settings),
+      nmpc_(nmpc_team(team, scenario_, settings), nmpc_target, settings),
+      filter_(filter_target, initial_mean(scenario_), initial_covariance(scenario_)),
+      plant_(team, scenario_.plant),
+      noise_(scenario_.seed * 0x9E3779B97F4A7C15ULL + 7) {
+  tau_ = settings.control_period > 0 ? settings.control_period : settings.horizon / N;
+  for (int i = 0; i < K; ++i) {
+    const AgentSetup& a = scenario_.agents[static_cast<std::size_t>(i)];
+    cameras_.emplace_back(team.cameras[static_cast<std::size_t>(i)], i, a.camera,
+                          scenario_.seed * 1000003ULL + static_cast<std::uint64_t>(i) + 1);
+    if (!nmpc_.set_weights(i, a.weights))
+      throw std::invalid_argument("cotrack::sim::ClosedLoop: invalid reference weights for agent " +
+                                  std::to_string(i));
+  }
+  std::array<Vec3<double>, K> start;
+  for (int i = 0; i < K; ++i) start[static_cast<std::size_t>(i)] = scenario_.agents[static_cast<std::size_t>(i)].initial_position;
+  x_ = team.hover_state(start);
+  TeamT::for_each_agent([&](auto I) {
+    using A = typename TeamT::template Agent<I>;
+    x_.template segment<4>(TeamT::template x_offset<I> + A::iq) =
+        quat_normalized<double>(scenario_.agents[static_cast<std::size_t>(I)].initial_attitude);
+  });
+  perception_on_ = scenario_.perception_start <= 0;
+  if (!perception_on_) nmpc_.set_perception(PerceptionObjective::None, settings.perception_weight);
+}
+
+template <class TeamT, TargetMotionModel NmpcTarget, TargetMotionModel FilterTarget, int N,
+          template <class> class Integrator>
+const StepRecord& ClosedLoop<TeamT, NmpcTarget, FilterTarget, N, Integrator>::step() {
+  StepRecord& r = record_;
+  r = StepRecord{};
+  r.time = time_;
+  r.agents = K;
+  r.disturbances = scenario_.disturbances.due(time_ + 1e-9, [&](const Disturbance& d) { plant_.apply(d, x_); });
+  fill_agents(r);
+  image_and_fuse(r);
+
+  if (!perception_on_ && time_ >= scenario_.perception_start - 1e-9) {
+    nmpc_.set_perception(settings_.perception, settings_.perception_weight);
+    perception_on_ = true;
+  }
+  r.perception_on = perception_on_;
+  set_references(r);
+  Mat<double, FilterTarget::dim, N + 1> means;
+  filter_.template extrapolate<N>(nmpc_.interval(), means);
+  nmpc_.set_target_prediction(means.template topRows<3>());
+  const Mat<double, NmpcTarget::dim, NmpcTarget::dim> P0 =
+      filter_.covariance().template topLeftCorner<NmpcTarget::dim, NmpcTarget::dim>();
+  r.estimate_position = filter_.position();
+  if constexpr (FilterTarget::dim >= 6) r.estimate_velocity = filter_.mean().template segment<3>(3);
+  r.estimate_covariance = filter_.position_covariance();
+  r.trace_P = r.estimate_covariance.trace();
+
+  r.nmpc = nmpc_.step(measured_state(), P0);
+  r.planned_trace_P = nmpc_.planned_covariance(1).template topLeftCorner<3, 3>().trace();
+  r.planned_trace_P_end = nmpc_.planned_covariance(N).template topLeftCorner<3, 3>().trace();
+  // The plan's u_0 for the violations (the fallbacks' inputs when there is no plan).
+  const Input planned = r.nmpc.source == InputSource::Hover ? nmpc_.rate_command() : nmpc_.planned_inputs()[0];
+  const Input u = applied_rates(r, nmpc_.rate_command(), planned);
+
+  const int m = scenario_.camera_samples_per_period;
+  const double dt = tau_ / m;
+  for (int j = 0; j < m; ++j) {
+    const PlantStatus ps = plant_.advance(x_, u, dt);
+    if (ps != PlantStatus::Ok && r.plant == PlantStatus::Ok) r.plant = ps;
+    time_ = r.time + (j + 1) * dt;
+    note(r, filter_.predict(dt));
+    if (j + 1 < m) image_and_fuse(r);
+  }
+  return r;
+}
 
 }  // namespace cotrack::sim

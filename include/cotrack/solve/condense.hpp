@@ -24,11 +24,11 @@
 // sizes: sensitivities and add_hessian run 1.7x and 2.1-2.5x as fast as with
 // Eigen's GEMM (quadrotor, N = 20, -O3 -march=native). The coupling rows, whose
 // count is known at run time only, reach the kernel through a switch over 1-16
-// rows (TrackingNmpc::condense), and the rank update H += RᵀR through the same
-// lower-triangular update as the QP's Cholesky factorisation
-// (solve/detail/dense_cholesky.hpp), with Eigen's rank update beyond its depth
-// limit, whose blocking buffers stay on the stack at these sizes (the
-// allocation tests check).
+// rows, 16 rows at a time (TrackingNmpc::condense), and the rank update
+// H += RᵀR through the same lower-triangular update as the QP's Cholesky
+// factorisation (solve/detail/dense_cholesky.hpp), in chunks of its largest
+// depth: nothing allocates at any team size (tests/nmpc_allocation_test.cpp
+// counts at the malloc level for 1, 2, 4 and 8 agents).
 
 #include <algorithm>
 #include <array>

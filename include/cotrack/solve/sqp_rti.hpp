@@ -43,6 +43,10 @@ namespace cotrack {
 enum class NmpcStatus {
   Ok,                  ///< QP solved; the input is the new plan's first
   QpIterationLimit,    ///< QP hit its iteration cap; its best iterate, clipped to the bounds, was applied
+  /// QP reported solved, but its plan misses a rotor-force row by more than
+  /// NmpcSettings::plan_force_tolerance (a badly scaled QP's rounding); the plan
+  /// was applied, its first input clipped to the bounds like every command.
+  QpInaccurate,
   QpFailed,            ///< QP infeasible or numerically failed: fallback input used
   InvalidState,        ///< non-finite agent state or a quaternion far from unit norm: fallback used, nothing changed
   InvalidCovariance,   ///< P0 non-finite, asymmetric or not positive definite: fallback used, nothing changed
@@ -55,6 +59,7 @@ inline const char* to_string(NmpcStatus s) {
   switch (s) {
     case NmpcStatus::Ok: return "ok";
     case NmpcStatus::QpIterationLimit: return "qp_iteration_limit";
+    case NmpcStatus::QpInaccurate: return "qp_inaccurate";
     case NmpcStatus::QpFailed: return "qp_failed";
     case NmpcStatus::InvalidState: return "invalid_state";
     case NmpcStatus::InvalidCovariance: return "invalid_covariance";
@@ -101,6 +106,9 @@ struct NmpcSettings {
   int max_obstacles = 0;           ///< capacity for set_obstacles (fixed at construction)
   /// A measured quaternion with |‖q‖ - 1| above this is rejected; below it is normalised.
   double quaternion_tolerance = 1e-3;
+  /// A solved QP whose plan misses a rotor-force row by more than this [N] is
+  /// reported as QpInaccurate.
+  double plan_force_tolerance = 1e-6;
   /// QP settings; the iteration cap bounds the worst-case step time (a capped QP
   /// returns its best iterate, clipped to the bounds, flagged QpIterationLimit).
   QpSettings qp = [] {
@@ -115,13 +123,19 @@ struct NmpcSettings {
     if (!std::isfinite(control_period)) return "control_period must be finite";
     if (sqp_iterations < 1) return "sqp_iterations must be at least 1";
     if (!(perception_weight >= 0) || !std::isfinite(perception_weight)) return "perception_weight must be >= 0";
-    if (!(variance_guard > 0)) return "variance_guard must be positive";
-    if (!(information_floor > 0)) return "information_floor must be positive";
-    if (!(avoidance.weight >= 0) || !(avoidance.agent_distance >= 0) || !(avoidance.obstacle_margin >= 0))
-      return "avoidance settings must be non-negative";
+    if (!(variance_guard > 0) || !std::isfinite(variance_guard)) return "variance_guard must be positive and finite";
+    if (!(information_floor > 0) || !std::isfinite(information_floor))
+      return "information_floor must be positive and finite";
+    const auto non_negative = [](double v) { return v >= 0 && std::isfinite(v); };
+    if (!non_negative(avoidance.weight) || !non_negative(avoidance.agent_distance) ||
+        !non_negative(avoidance.obstacle_margin))
+      return "avoidance settings must be non-negative and finite";
     if (max_obstacles < 0) return "max_obstacles must be >= 0";
     if (const char* e = distance_constraints.validate()) return e;
-    if (!(quaternion_tolerance > 0)) return "quaternion_tolerance must be positive";
+    if (!(quaternion_tolerance > 0) || !std::isfinite(quaternion_tolerance))
+      return "quaternion_tolerance must be positive and finite";
+    if (!(plan_force_tolerance > 0) || !std::isfinite(plan_force_tolerance))
+      return "plan_force_tolerance must be positive and finite";
     return qp.validate();
   }
 };
@@ -189,48 +203,7 @@ class TrackingNmpc {
   using TargetPrediction = Mat<double, 3, N + 1>;
 
   /// Allocates all storage; throws std::invalid_argument for invalid settings.
-  TrackingNmpc(TeamT team, Target target, const NmpcSettings& settings = {})
-      : team_(std::move(team)), covariance_{target}, settings_(checked(settings)),
-        h_(settings.horizon / N),
-        tau_(settings.control_period > 0 ? settings.control_period : settings.horizon / N),
-        rows_per_node_(perception_rows() + K * (K - 1) / 2 + K * settings.max_obstacles),
-        distance_rows_per_node_(settings.distance_constraints.enabled ? K * (K - 1) / 2 + K * settings.max_obstacles
-                                                                      : 0),
-        ws_(std::make_unique<Workspace>()),
-        qp_variables_(num_variables + (distance_rows_per_node_ > 0 ? 1 : 0)),
-        qp_(qp_variables_, num_force_rows + N * distance_rows_per_node_, settings.qp) {
-    prepare_workspace(*ws_);
-    coupling_rows_.setZero((N + 1) * rows_per_node_, num_variables);
-    active_rows_.setZero(kRankUpdateNodes * rows_per_node_, num_variables);
-    active_index_.assign(static_cast<std::size_t>(kRankUpdateNodes * rows_per_node_), 0);
-    obstacles_.assign(static_cast<std::size_t>(settings.max_obstacles), SphereObstacle{});
-    H_.setZero(qp_variables_, qp_variables_);
-    g_.setZero(qp_variables_);
-    A_.setZero(num_force_rows + N * distance_rows_per_node_, qp_variables_);
-    distance_lin_.assign(static_cast<std::size_t>(N * distance_rows_per_node_), DistanceLinearization{});
-    lb_.setZero(qp_variables_);
-    ub_.setZero(qp_variables_);
-    lbA_.setZero(A_.rows());
-    ubA_.setZero(A_.rows());
-    du_.setZero(num_variables);
-    TeamT::for_each_agent([&](auto I) {
-      using A = Agent<I>;
-      auto& a = std::get<I>(ws_->agents);
-      const auto& agent = team_.template agent<I>();
-      a.hover = agent.hover_forces();
-      a.gamma_min = agent.params.gamma_min;
-      a.gamma_max = agent.params.gamma_max;
-      a.rate_min = agent.params.rate_min;
-      a.rate_max = agent.params.rate_max;
-      a.sqrt_weights = ReferenceWeights{}.stacked().cwiseSqrt();
-      a.sqrt_input_weight = std::sqrt(ReferenceWeights{}.input);
-      for (auto& ref : a.reference) ref = AgentReference{};
-      (void)sizeof(A);
-    });
-    target_.setZero();
-    rate_command_.setZero();
-    force_command_.setZero();
-  }
+  TrackingNmpc(TeamT team, Target target, const NmpcSettings& settings = {});
 
   // ---------------------------------------------------------------- set-up
 
@@ -274,9 +247,14 @@ class TrackingNmpc {
     prepared_ = false;
   }
 
-  /// Static spherical obstacles (at most settings.max_obstacles). False if too many.
+  /// Static spherical obstacles (at most settings.max_obstacles). False, and
+  /// the obstacles unchanged, if too many or if a centre is not finite or a
+  /// radius not finite and non-negative.
   bool set_obstacles(const SphereObstacle* obstacles, int count) {
     if (count < 0 || count > settings_.max_obstacles) return false;
+    for (int i = 0; i < count; ++i)
+      if (!obstacles[i].center.allFinite() || !(obstacles[i].radius >= 0) || !std::isfinite(obstacles[i].radius))
+        return false;
     for (int i = 0; i < settings_.max_obstacles; ++i)
       obstacles_[static_cast<std::size_t>(i)] = i < count ? obstacles[i] : SphereObstacle{};
     num_obstacles_ = count;
@@ -285,10 +263,16 @@ class TrackingNmpc {
   }
 
   /// Target positions predicted at the N+1 nodes (world frame [m]), e.g. from
-  /// IntermittentKF::extrapolate. Rejected (InvalidTarget) if not finite.
+  /// IntermittentKF::extrapolate. Rejected (InvalidTarget) if not finite; the
+  /// stored prediction is then stale, and every step falls back (InvalidTarget,
+  /// following the shifted plan) until a valid prediction is set.
   NmpcStatus set_target_prediction(const TargetPrediction& positions) noexcept {
-    if (!positions.allFinite()) return NmpcStatus::InvalidTarget;
+    if (!positions.allFinite()) {
+      target_valid_ = false;
+      return NmpcStatus::InvalidTarget;
+    }
     target_ = positions;
+    target_valid_ = true;
     prepared_ = false;
     return NmpcStatus::Ok;
   }
@@ -310,112 +294,20 @@ class TrackingNmpc {
 
   /// Preparation phase: shifts the previous plan by one control period, then
   /// linearises and condenses around it. Does nothing before the first feedback.
-  NmpcStatus prepare() noexcept {
-    const auto t0 = Clock::now();
-    if (!initialized_) return NmpcStatus::Ok;
-    if (pending_shift_) {
-      shift();
-      pending_shift_ = false;
-    }
-    const NmpcStatus s = linearize_and_condense();
-    last_prepare_us_ = micros(t0);
-    return s;
-  }
+  NmpcStatus prepare() noexcept;
 
   /// Feedback phase with the measured team state x0 and the filter's covariance
   /// P0: solves the QP and applies the step. On invalid input or a failed QP the
-  /// plan is left as it was and the input falls back to the shifted previous
-  /// plan's first input, or to holding the hover forces when there is no plan;
-  /// rates and force commands are always clipped to their bounds.
-  NmpcResult feedback(const State& x0_in, const CovarianceMatrix& P0) noexcept {
-    const auto t0 = Clock::now();
-    NmpcResult result;
-    result.prepare_us = last_prepare_us_;
-    result.linearize_us = last_linearize_us_;
-    result.condense_us = last_condense_us_;
-    State x0 = x0_in;
-    const NmpcStatus input_status = validate_input(x0, P0);
-    if (input_status != NmpcStatus::Ok) return fallback(x0_in, input_status, result, t0);
-    const Vec<double, np> p0 = Covariance::pack(P0);
+  /// input falls back to the shifted previous plan's first input, or to holding
+  /// the hover forces when there is no plan; rates and force commands are always
+  /// clipped to their bounds. Invalid input changes nothing but the plan's
+  /// clock: it moves on by one period per call, so a run of rejected calls
+  /// follows the stored plan.
+  NmpcResult feedback(const State& x0_in, const CovarianceMatrix& P0) noexcept;
 
-    if (!initialized_) {
-      initialize(x0, p0);
-      const auto tp = Clock::now();
-      if (linearize_and_condense() != NmpcStatus::Ok) {
-        initialized_ = false;
-        return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
-      }
-      result.prepare_us = micros(tp);
-      result.linearize_us = last_linearize_us_;
-      result.condense_us = last_condense_us_;
-    } else if (!prepared_) {
-      if (linearize_and_condense() != NmpcStatus::Ok) {
-        initialized_ = false;
-        return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
-      }
-    }
-
-    result.cost = cost_;
-    for (int it = 0; it < settings_.sqp_iterations; ++it) {
-      if (it > 0 && linearize_and_condense() != NmpcStatus::Ok) {
-        initialized_ = false;
-        return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
-      }
-      const auto tq = Clock::now();
-      result.bounds_relaxed = build_gradient_and_bounds(x0, p0) || result.bounds_relaxed;
-      if (distance_rows_per_node_ > 0) result.distance_relaxed = distance_bounds() || result.distance_relaxed;
-      auto solve_qp = [&] {
-        return matrices_loaded_ ? qp_.resolve_same_matrices(g_, lb_, ub_, lbA_, ubA_)
-                                : qp_.solve(H_, g_, A_, lb_, ub_, lbA_, ubA_);
-      };
-      QpInfo info = solve_qp();
-      if (info.status == QpStatus::Infeasible && distance_rows_per_node_ > 0) {
-        lbA_.tail(N * distance_rows_per_node_).setConstant(-std::numeric_limits<double>::infinity());
-        const int first_iterations = info.iterations;
-        info = solve_qp();
-        info.iterations += first_iterations;
-        result.distance_dropped = true;
-      }
-      result.qp_us += micros(tq);
-      result.qp_iterations += info.iterations;
-      result.qp_status = info.status;
-      result.sqp_iterations = it + 1;
-      const bool usable = (info.status == QpStatus::Solved || info.status == QpStatus::MaxIterations) &&
-                          qp_.solution().allFinite();
-      if (!usable) {
-        // The plan that gave this QP is not trusted again: the fallback uses its
-        // shifted input once, and the next call starts from a forward simulation.
-        const NmpcResult out = fallback(x0_in, NmpcStatus::QpFailed, result, t0);
-        reset();
-        return out;
-      }
-      du_ = qp_.solution().head(num_variables).cwiseMax(lb_.head(num_variables)).cwiseMin(ub_.head(num_variables));
-      if (qp_variables_ > num_variables) result.distance_violation = std::max(0.0, qp_.solution()(num_variables));
-      result.step_norm = du_.norm();
-      if (!apply_step(x0, p0)) {
-        initialized_ = false;
-        qp_.reset();
-        matrices_loaded_ = false;
-        return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
-      }
-      result.cost = cost_;
-      if (info.status == QpStatus::MaxIterations) result.status = NmpcStatus::QpIterationLimit;
-      prepared_ = false;
-    }
-    set_commands_from_plan(x0);
-    result.source = InputSource::Plan;
-    pending_shift_ = true;
-    result.feedback_us = micros(t0);
-    return result;
-  }
-
-  /// prepare() then feedback(x0, P0).
-  NmpcResult step(const State& x0, const CovarianceMatrix& P0) noexcept {
-    const NmpcStatus s = prepare();
-    NmpcResult r = feedback(x0, P0);
-    if (s != NmpcStatus::Ok && r.status == NmpcStatus::Ok) r.status = s;
-    return r;
-  }
+  /// prepare() then feedback(x0, P0); invalid input is answered before the
+  /// linearisation (the fallback of feedback).
+  NmpcResult step(const State& x0, const CovarianceMatrix& P0) noexcept;
 
   // ------------------------------------------------------------------ outputs
 
@@ -457,23 +349,7 @@ class TrackingNmpc {
   /// Nonlinear objective of the input sequence `inputs` from (x0, P0), by forward
   /// simulation with the same RK4 map (no multiple-shooting gaps). Diagnostic and
   /// test oracle; not for the control loop.
-  NmpcCost evaluate_cost(const State& x0, const CovarianceMatrix& P0, const std::array<Input, N>& inputs) const {
-    auto scratch = std::make_unique<Workspace>();  // diagnostic: allocates
-    Workspace& w = *scratch;
-    prepare_workspace(w);
-    w.x[0] = x0;
-    w.p[0] = Covariance::pack(P0);
-    w.u = inputs;
-    for (int k = 0; k < N; ++k) {
-      Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, w.step);
-      TeamT::for_each_agent([&](auto I) {
-        w.x[k + 1].template segment<Agent<I>::nx>(TeamT::template x_offset<I>) = std::get<I>(w.step.agents).x_next;
-      });
-      w.p[k + 1] = w.step.p_next;
-    }
-    node_costs(w);
-    return current_cost(w);
-  }
+  NmpcCost evaluate_cost(const State& x0, const CovarianceMatrix& P0, const std::array<Input, N>& inputs) const;
 
   /// Gradient of evaluate_cost with respect to the inputs at the current plan,
   /// from the last linearisation with zero initial-state change (the condensed
@@ -580,7 +456,7 @@ class TrackingNmpc {
   // -------------------------------------------------------------- validation
 
   NmpcStatus validate_input(State& x0, const CovarianceMatrix& P0) const {
-    if (!target_.allFinite()) return NmpcStatus::InvalidTarget;
+    if (!target_valid_) return NmpcStatus::InvalidTarget;
     if (!x0.allFinite()) return NmpcStatus::InvalidState;
     bool quaternions_ok = true;
     TeamT::for_each_agent([&](auto I) {
@@ -990,17 +866,16 @@ class TrackingNmpc {
         const auto Jz = a.coupling_z.middleRows(row0 + first_product_row, product_rows);
         const auto G = a.condensing.gamma_row(k);
         // rows_k (+)= J·Γ for J with a run-time row count: the register-blocked
-        // kernel for up to 16 rows, Eigen's product beyond.
+        // kernel, 16 rows at a time (no allocation at any team size).
         const auto add_product = [&](const auto& J, const auto& Gamma, auto accumulate) {
           constexpr int depth = std::decay_t<decltype(J)>::ColsAtCompileTime;
           constexpr bool add = decltype(accumulate)::value;
-          const bool done = detail::dynamic_rows_product<depth, add>(
-              product_rows, J.data(), static_cast<int>(J.outerStride()), Gamma.data(),
-              static_cast<int>(Gamma.outerStride()), static_cast<int>(rows_k.cols()), rows_k.data(),
-              static_cast<int>(rows_k.outerStride()));
-          if (done) return;
-          if constexpr (add) rows_k.noalias() += J * Gamma;
-          else rows_k.noalias() = J * Gamma;
+          constexpr int kRowsPerCall = 16;
+          for (int r0 = 0; r0 < product_rows; r0 += kRowsPerCall)
+            detail::dynamic_rows_product<depth, add, kRowsPerCall>(
+                std::min(kRowsPerCall, product_rows - r0), J.data() + r0, static_cast<int>(J.outerStride()),
+                Gamma.data(), static_cast<int>(Gamma.outerStride()), static_cast<int>(rows_k.cols()),
+                rows_k.data() + r0, static_cast<int>(rows_k.outerStride()));
         };
         // The first product assigns, the others add; with none (tr P, avoidance
         // off) the rows are zero.
@@ -1049,14 +924,12 @@ class TrackingNmpc {
         source = &active_rows_;
         source_row = 0;
       }
-      // H += RᵀR for the group's rows R (active × cols): Rᵀ is column-major.
-      const bool done = active == 0 || detail::lower_outer_product_update<detail::kRunTimeDepth, true>(
-                                           source->data() + source_row * source->outerStride(),
-                                           static_cast<int>(source->outerStride()),
-                                           cols, H_.data(), static_cast<int>(H_.outerStride()), active);
-      if (!done)
-        H_.topLeftCorner(cols, cols).template selfadjointView<Eigen::Lower>().rankUpdate(
-            source->block(source_row, 0, active, cols).transpose());
+      // H += RᵀR for the group's rows R (active × cols): Rᵀ is column-major. In
+      // chunks of the kernel's largest depth, so that no team size allocates.
+      for (int r0 = 0; r0 < active; r0 += detail::kMaxOuterProductDepth)
+        detail::lower_outer_product_update<detail::kRunTimeDepth, true>(
+            source->data() + (source_row + r0) * source->outerStride(), static_cast<int>(source->outerStride()), cols,
+            H_.data(), static_cast<int>(H_.outerStride()), std::min(detail::kMaxOuterProductDepth, active - r0));
       first = last + 1;
     }
     if (distance_rows_per_node_ > 0) {
@@ -1394,6 +1267,27 @@ class TrackingNmpc {
     return true;
   }
 
+  /// True if the applied step Δu meets every rotor-force row of the QP to
+  /// settings().plan_force_tolerance. Row (k, agent, r) is Σ_{j<k} h Δu_j,r: its
+  /// non-zeros are the agent's column r of the earlier nodes, so this costs
+  /// N²·nu/2 multiply-adds, not a pass over A.
+  bool force_rows_hold() const {
+    bool hold = true;
+    const double tol = settings_.plan_force_tolerance;
+    TeamT::for_each_agent([&](auto I) {
+      constexpr int off = TeamT::template u_offset<I>;
+      for (int k = 1; k <= N; ++k) {
+        for (int r = 0; r < Agent<I>::nu; ++r) {
+          const int row = (k - 1) * nu + off + r;
+          double value = 0;
+          for (int j = 0; j < k; ++j) value += A_(row, j * nu + off + r) * du_(j * nu + off + r);
+          hold = hold && value >= lbA_(row) - tol && value <= ubA_(row) + tol;
+        }
+      }
+    });
+    return hold;
+  }
+
   /// u_0 and the force command from the plan's first input, clipped to the bounds.
   void set_commands_from_plan(const State& x0) {
     commands_from(x0, ws_->u[0]);
@@ -1415,6 +1309,14 @@ class TrackingNmpc {
       rate_command_.template segment<au>(off) = ((force - gamma) / tau_).cwiseMax(a.rate_min).cwiseMin(a.rate_max);
       force_command_.template segment<au>(off) = force;
     });
+  }
+
+  /// Rejected input: the fallback, and the plan advances by one period at the
+  /// next preparation as after a solved step, so that a run of rejected calls
+  /// follows the stored plan instead of repeating one input.
+  NmpcResult reject(const State& x0, NmpcStatus status, NmpcResult result, Clock::time_point t0) {
+    pending_shift_ = initialized_;
+    return fallback(x0, status, result, t0);
   }
 
   /// The documented fallback: the shifted previous plan's first input if a plan
@@ -1451,6 +1353,7 @@ class TrackingNmpc {
   int qp_variables_;                  // Δu, plus the distance rows' slack when they are on
   ActiveSetQp<> qp_;
   TargetPrediction target_;
+  bool target_valid_ = true;  // false after a rejected prediction, until a valid one
   std::vector<SphereObstacle> obstacles_;
   std::vector<DistanceLinearization> distance_lin_;  // per distance row, at the plan
   int num_obstacles_ = 0;
@@ -1478,5 +1381,191 @@ class TrackingNmpc {
   bool prepared_ = false;
   bool pending_shift_ = false;
 };
+
+// The entry points are defined outside the class, so that they are not inline:
+// a translation unit that declares `extern template class TrackingNmpc<...>;`
+// then compiles none of the solver and links the instantiation made elsewhere
+// (README, Build time).
+
+template <class TeamT, TargetMotionModel Target, int N>
+TrackingNmpc<TeamT, Target, N>::TrackingNmpc(TeamT team, Target target, const NmpcSettings& settings)
+    : team_(std::move(team)), covariance_{target}, settings_(checked(settings)),
+      h_(settings.horizon / N),
+      tau_(settings.control_period > 0 ? settings.control_period : settings.horizon / N),
+      rows_per_node_(perception_rows() + K * (K - 1) / 2 + K * settings.max_obstacles),
+      distance_rows_per_node_(settings.distance_constraints.enabled ? K * (K - 1) / 2 + K * settings.max_obstacles
+                                                                    : 0),
+      ws_(std::make_unique<Workspace>()),
+      qp_variables_(num_variables + (distance_rows_per_node_ > 0 ? 1 : 0)),
+      qp_(qp_variables_, num_force_rows + N * distance_rows_per_node_, settings.qp) {
+  prepare_workspace(*ws_);
+  coupling_rows_.setZero((N + 1) * rows_per_node_, num_variables);
+  active_rows_.setZero(kRankUpdateNodes * rows_per_node_, num_variables);
+  active_index_.assign(static_cast<std::size_t>(kRankUpdateNodes * rows_per_node_), 0);
+  obstacles_.assign(static_cast<std::size_t>(settings.max_obstacles), SphereObstacle{});
+  H_.setZero(qp_variables_, qp_variables_);
+  g_.setZero(qp_variables_);
+  A_.setZero(num_force_rows + N * distance_rows_per_node_, qp_variables_);
+  distance_lin_.assign(static_cast<std::size_t>(N * distance_rows_per_node_), DistanceLinearization{});
+  lb_.setZero(qp_variables_);
+  ub_.setZero(qp_variables_);
+  lbA_.setZero(A_.rows());
+  ubA_.setZero(A_.rows());
+  du_.setZero(num_variables);
+  TeamT::for_each_agent([&](auto I) {
+    using A = Agent<I>;
+    auto& a = std::get<I>(ws_->agents);
+    const auto& agent = team_.template agent<I>();
+    a.hover = agent.hover_forces();
+    a.gamma_min = agent.params.gamma_min;
+    a.gamma_max = agent.params.gamma_max;
+    a.rate_min = agent.params.rate_min;
+    a.rate_max = agent.params.rate_max;
+    a.sqrt_weights = ReferenceWeights{}.stacked().cwiseSqrt();
+    a.sqrt_input_weight = std::sqrt(ReferenceWeights{}.input);
+    for (auto& ref : a.reference) ref = AgentReference{};
+    (void)sizeof(A);
+  });
+  target_.setZero();
+  rate_command_.setZero();
+  force_command_.setZero();
+}
+
+template <class TeamT, TargetMotionModel Target, int N>
+NmpcStatus TrackingNmpc<TeamT, Target, N>::prepare() noexcept {
+  const auto t0 = Clock::now();
+  if (!initialized_) return NmpcStatus::Ok;
+  if (pending_shift_) {
+    shift();
+    pending_shift_ = false;
+  }
+  const NmpcStatus s = linearize_and_condense();
+  last_prepare_us_ = micros(t0);
+  return s;
+}
+
+template <class TeamT, TargetMotionModel Target, int N>
+NmpcResult TrackingNmpc<TeamT, Target, N>::feedback(const State& x0_in, const CovarianceMatrix& P0) noexcept {
+  const auto t0 = Clock::now();
+  NmpcResult result;
+  result.prepare_us = last_prepare_us_;
+  result.linearize_us = last_linearize_us_;
+  result.condense_us = last_condense_us_;
+  State x0 = x0_in;
+  const NmpcStatus input_status = validate_input(x0, P0);
+  if (input_status != NmpcStatus::Ok) return reject(x0_in, input_status, result, t0);
+  const Vec<double, np> p0 = Covariance::pack(P0);
+
+  if (!initialized_) {
+    initialize(x0, p0);
+    const auto tp = Clock::now();
+    if (linearize_and_condense() != NmpcStatus::Ok) {
+      initialized_ = false;
+      return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
+    }
+    result.prepare_us = micros(tp);
+    result.linearize_us = last_linearize_us_;
+    result.condense_us = last_condense_us_;
+  } else if (!prepared_) {
+    if (linearize_and_condense() != NmpcStatus::Ok) {
+      initialized_ = false;
+      return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
+    }
+  }
+
+  result.cost = cost_;
+  for (int it = 0; it < settings_.sqp_iterations; ++it) {
+    if (it > 0 && linearize_and_condense() != NmpcStatus::Ok) {
+      initialized_ = false;
+      return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
+    }
+    const auto tq = Clock::now();
+    result.bounds_relaxed = build_gradient_and_bounds(x0, p0) || result.bounds_relaxed;
+    if (distance_rows_per_node_ > 0) result.distance_relaxed = distance_bounds() || result.distance_relaxed;
+    auto solve_qp = [&] {
+      return matrices_loaded_ ? qp_.resolve_same_matrices(g_, lb_, ub_, lbA_, ubA_)
+                              : qp_.solve(H_, g_, A_, lb_, ub_, lbA_, ubA_);
+    };
+    QpInfo info = solve_qp();
+    if (info.status == QpStatus::Infeasible && distance_rows_per_node_ > 0) {
+      lbA_.tail(N * distance_rows_per_node_).setConstant(-std::numeric_limits<double>::infinity());
+      const int first_iterations = info.iterations;
+      info = solve_qp();
+      info.iterations += first_iterations;
+      result.distance_dropped = true;
+    }
+    result.qp_us += micros(tq);
+    result.qp_iterations += info.iterations;
+    result.qp_status = info.status;
+    result.sqp_iterations = it + 1;
+    const bool usable = (info.status == QpStatus::Solved || info.status == QpStatus::MaxIterations) &&
+                        qp_.solution().allFinite();
+    if (!usable) {
+      // The plan that gave this QP is not trusted again: the fallback uses its
+      // shifted input once, and the next call starts from a forward simulation.
+      const NmpcResult out = fallback(x0_in, NmpcStatus::QpFailed, result, t0);
+      reset();
+      return out;
+    }
+    du_ = qp_.solution().head(num_variables).cwiseMax(lb_.head(num_variables)).cwiseMin(ub_.head(num_variables));
+    if (qp_variables_ > num_variables) result.distance_violation = std::max(0.0, qp_.solution()(num_variables));
+    result.step_norm = du_.norm();
+    if (!apply_step(x0, p0)) {
+      initialized_ = false;
+      qp_.reset();
+      matrices_loaded_ = false;
+      return fallback(x0_in, NmpcStatus::NumericalFailure, result, t0);
+    }
+    result.cost = cost_;
+    if (info.status == QpStatus::MaxIterations) result.status = NmpcStatus::QpIterationLimit;
+    else if (!force_rows_hold()) result.status = NmpcStatus::QpInaccurate;
+    prepared_ = false;
+  }
+  set_commands_from_plan(x0);
+  result.source = InputSource::Plan;
+  pending_shift_ = true;
+  result.feedback_us = micros(t0);
+  return result;
+}
+
+template <class TeamT, TargetMotionModel Target, int N>
+NmpcResult TrackingNmpc<TeamT, Target, N>::step(const State& x0, const CovarianceMatrix& P0) noexcept {
+  // Input first: bad input is not worth a linearisation. The plan still moves
+  // on by one period, so that consecutive rejected calls follow it.
+  State x = x0;
+  const NmpcStatus input_status = validate_input(x, P0);
+  if (input_status != NmpcStatus::Ok) {
+    const auto t0 = Clock::now();
+    if (initialized_ && pending_shift_) {
+      shift();
+      prepared_ = false;
+    }
+    return reject(x0, input_status, NmpcResult{}, t0);
+  }
+  const NmpcStatus s = prepare();
+  NmpcResult r = feedback(x0, P0);
+  if (s != NmpcStatus::Ok && r.status == NmpcStatus::Ok) r.status = s;
+  return r;
+}
+
+template <class TeamT, TargetMotionModel Target, int N>
+NmpcCost TrackingNmpc<TeamT, Target, N>::evaluate_cost(const State& x0, const CovarianceMatrix& P0,
+                                                    const std::array<Input, N>& inputs) const {
+  auto scratch = std::make_unique<Workspace>();  // diagnostic: allocates
+  Workspace& w = *scratch;
+  prepare_workspace(w);
+  w.x[0] = x0;
+  w.p[0] = Covariance::pack(P0);
+  w.u = inputs;
+  for (int k = 0; k < N; ++k) {
+    Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, w.step);
+    TeamT::for_each_agent([&](auto I) {
+      w.x[k + 1].template segment<Agent<I>::nx>(TeamT::template x_offset<I>) = std::get<I>(w.step.agents).x_next;
+    });
+    w.p[k + 1] = w.step.p_next;
+  }
+  node_costs(w);
+  return current_cost(w);
+}
 
 }  // namespace cotrack

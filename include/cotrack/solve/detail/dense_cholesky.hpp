@@ -91,33 +91,89 @@ int cholesky_in_place(Eigen::MatrixBase<Derived>& a, double min_pivot) noexcept 
 
 namespace cotrack::detail {
 
-/// Solves L X = X in place for lower-triangular L and a block of right-hand
-/// sides; the bulk is matrix-matrix products over 32-column panels.
-template <class M, class X>
-void lower_solve_matrix_in_place(const Eigen::MatrixBase<M>& l, Eigen::MatrixBase<X>& x) noexcept {
-  constexpr int kBlock = 32;
-  const int n = static_cast<int>(l.rows());
+/// Doubles of the stack buffer in which the blocked triangular solves stage one
+/// operand of their updates (16 KiB, as lower_outer_product_update's).
+inline constexpr int kSolveStage = 2048;
+
+/// Solves L X = X in place for lower-triangular L (n × n, column-major, leading
+/// dimension ldl) and `cols` right-hand sides X (leading dimension ldx), in
+/// panels of 32 rows: substitution on each diagonal block, then the rows below
+/// updated by the register-blocked kernel (fixed_rows_product.hpp) with the
+/// panel's solution staged, negated, on the stack. Neither Eigen's triangular
+/// solve nor its GEMM, whose blocking buffers go to the heap for large right-hand
+/// sides (eight agents' QPs): this allocates nothing at any size.
+inline void lower_solve_in_place(const double* L, int ldl, int n, double* X, int ldx, int cols) noexcept {
+  constexpr int kBlock = 32, R = kRowPacket;
+  static_assert(kSolveStage / kBlock >= 1, "a stage holds one column of a panel");
+  double T[kSolveStage];
   for (int j = 0; j < n; j += kBlock) {
     const int b = std::min(kBlock, n - j);
-    auto xb = x.middleRows(j, b);
-    l.block(j, j, b, b).template triangularView<Eigen::Lower>().solveInPlace(xb);
-    if (j + b < n) x.middleRows(j + b, n - j - b).noalias() -= l.block(j + b, j, n - j - b, b) * x.middleRows(j, b);
+    for (int c = 0; c < cols; ++c) {  // forward substitution on the diagonal block, column by column
+      double* x = X + static_cast<std::ptrdiff_t>(c) * ldx + j;
+      for (int p = 0; p < b; ++p) {
+        const double* l = L + static_cast<std::ptrdiff_t>(j + p) * ldl + j;
+        x[p] /= l[p];
+        for (int i = p + 1; i < b; ++i) x[i] -= l[i] * x[p];
+      }
+    }
+    if (j + b >= n) continue;
+    const int chunk = kSolveStage / b;  // right-hand sides per stage
+    for (int c0 = 0; c0 < cols; c0 += chunk) {
+      const int width = std::min(chunk, cols - c0);
+      for (int c = 0; c < width; ++c)
+        for (int p = 0; p < b; ++p) T[c * b + p] = -X[static_cast<std::ptrdiff_t>(c0 + c) * ldx + j + p];
+      for (int i0 = j + b; i0 < n; i0 += R)
+        dynamic_rows_product<kRunTimeDepth, true, R>(std::min(R, n - i0), L + static_cast<std::ptrdiff_t>(j) * ldl + i0,
+                                                     ldl, T, b, width, X + static_cast<std::ptrdiff_t>(c0) * ldx + i0,
+                                                     ldx, b);
+    }
   }
 }
 
-/// Solves Lᵀ X = X in place for lower-triangular L and a block of right-hand sides.
-template <class M, class X>
-void lower_transpose_solve_matrix_in_place(const Eigen::MatrixBase<M>& l, Eigen::MatrixBase<X>& x) noexcept {
-  constexpr int kBlock = 32;
-  const int n = static_cast<int>(l.rows());
-  int j = n;
-  while (j > 0) {
+/// Solves Lᵀ X = X in place, otherwise as lower_solve_in_place: panels of 32
+/// rows from the bottom, each first updated with the rows below it (Lᵀ's panel
+/// staged, negated and transposed, on the stack), then solved by back
+/// substitution.
+inline void lower_transpose_solve_in_place(const double* L, int ldl, int n, double* X, int ldx, int cols) noexcept {
+  constexpr int kBlock = 32, R = kRowPacket;
+  double T[kSolveStage];
+  for (int j = n; j > 0;) {
     const int b = std::min(kBlock, j), s = j - b;
-    if (j < n) x.middleRows(s, b).noalias() -= l.block(j, s, n - j, b).transpose() * x.middleRows(j, n - j);
-    auto xb = x.middleRows(s, b);
-    l.block(s, s, b, b).template triangularView<Eigen::Lower>().transpose().solveInPlace(xb);
+    const int chunk = kSolveStage / b;  // rows below the panel per stage
+    for (int d0 = j; d0 < n; d0 += chunk) {
+      const int depth = std::min(chunk, n - d0);
+      // T = -L(d0 : d0 + depth, s : s + b)ᵀ, b × depth, column-major.
+      for (int l = 0; l < depth; ++l)
+        for (int r = 0; r < b; ++r) T[l * b + r] = -L[static_cast<std::ptrdiff_t>(s + r) * ldl + d0 + l];
+      for (int r0 = 0; r0 < b; r0 += R)
+        dynamic_rows_product<kRunTimeDepth, true, R>(std::min(R, b - r0), T + r0, b, X + d0, ldx, cols,
+                                                     X + s + r0, ldx, depth);
+    }
+    for (int c = 0; c < cols; ++c) {  // back substitution on the diagonal block
+      double* x = X + static_cast<std::ptrdiff_t>(c) * ldx + s;
+      for (int p = b - 1; p >= 0; --p) {
+        const double* l = L + static_cast<std::ptrdiff_t>(s + p) * ldl + s;
+        double v = x[p];
+        for (int q = p + 1; q < b; ++q) v -= l[q] * x[q];
+        x[p] = v / l[p];
+      }
+    }
     j = s;
   }
+}
+
+/// lower_solve_in_place on Eigen storage (column-major, unit inner stride).
+template <class M, class X>
+void lower_solve_matrix_in_place(const Eigen::MatrixBase<M>& l, Eigen::MatrixBase<X>& x) noexcept {
+  lower_solve_in_place(l.derived().data(), static_cast<int>(l.outerStride()), static_cast<int>(l.rows()),
+                       x.derived().data(), static_cast<int>(x.outerStride()), static_cast<int>(x.cols()));
+}
+
+/// lower_transpose_solve_in_place on Eigen storage (column-major, unit inner stride).
+template <class M, class X>
+void lower_transpose_solve_matrix_in_place(const Eigen::MatrixBase<M>& l, Eigen::MatrixBase<X>& x) noexcept {
+  lower_transpose_solve_in_place(l.derived().data(), static_cast<int>(l.outerStride()), static_cast<int>(l.rows()),
+                                 x.derived().data(), static_cast<int>(x.outerStride()), static_cast<int>(x.cols()));
 }
 
 }  // namespace cotrack::detail

@@ -1,0 +1,4 @@
+// TrackingNmpc<EightQuadrotors, ConstantPosition, 20>, compiled once (shared_instances.hpp).
+#include "shared_instances.hpp"
+
+template class cotrack::TrackingNmpc<cotrack::instances::EightQuadrotors, cotrack::ConstantPosition, 20>;

@@ -1,0 +1,4 @@
+// TrackingNmpc<OneQuadrotor, ConstantVelocity, 20>, compiled once (shared_instances.hpp).
+#include "shared_instances.hpp"
+
+template class cotrack::TrackingNmpc<cotrack::instances::OneQuadrotor, cotrack::ConstantVelocity, 20>;

@@ -1,0 +1,4 @@
+// TrackingNmpc<QuadHex, ConstantPosition, 20>, compiled once (shared_instances.hpp).
+#include "shared_instances.hpp"
+
+template class cotrack::TrackingNmpc<cotrack::instances::QuadHex, cotrack::ConstantPosition, 20>;
