@@ -5,7 +5,13 @@
 
 cotrack_add_executable(demo demo.cpp)
 # The README's "simulate your own team" snippet (plain library use, RK4 plant).
+# The file is the README's code as a user writes it; here it is built against
+# the quadrotor-plus-hexarotor NMPC that instances/ compiles anyway (the header
+# declaring it extern is included from the command line), which saves two
+# CPU-minutes. install_consumer builds an NMPC header-only, as users do.
 cotrack_add_executable(custom_team custom_team.cpp)
+target_link_libraries(custom_team PRIVATE cotrack_instance_quad_hex)
+target_compile_options(custom_team PRIVATE -include shared_instances.hpp)
 
 add_library(cotrack_examples_common STATIC common/experiment.cpp)
 target_link_libraries(cotrack_examples_common PUBLIC cotrack::cotrack PRIVATE cotrack_warnings)

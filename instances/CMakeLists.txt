@@ -10,9 +10,9 @@ function(cotrack_add_instance name)
   target_include_directories(cotrack_instance_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 endfunction()
 
-set(COTRACK_SHARED_INSTANCES one_quadrotor two_quadrotors two_quadrotors_n10 four_quadrotors eight_quadrotors quad_hex
-                             quad_hex_cv one_hexarotor)
-set(COTRACK_BENCH_INSTANCES one_quadrotor_cv two_quadrotors_cv two_quadrotors_n40)
+set(COTRACK_SHARED_INSTANCES one_quadrotor two_quadrotors four_quadrotors eight_quadrotors quad_hex quad_hex_cv
+                             one_hexarotor)
+set(COTRACK_BENCH_INSTANCES one_quadrotor_cv two_quadrotors_cv two_quadrotors_n10 two_quadrotors_n40)
 foreach(name IN LISTS COTRACK_SHARED_INSTANCES)
   cotrack_add_instance(${name})
 endforeach()

@@ -33,7 +33,6 @@ using OneHexarotor = Team<Hexarotor>;
 // Tests and examples (cotrack_shared_instances).
 extern template class cotrack::TrackingNmpc<cotrack::instances::OneQuadrotor, cotrack::ConstantPosition, 20>;
 extern template class cotrack::TrackingNmpc<cotrack::instances::TwoQuadrotors, cotrack::ConstantPosition, 20>;
-extern template class cotrack::TrackingNmpc<cotrack::instances::TwoQuadrotors, cotrack::ConstantPosition, 10>;
 extern template class cotrack::TrackingNmpc<cotrack::instances::FourQuadrotors, cotrack::ConstantPosition, 20>;
 extern template class cotrack::TrackingNmpc<cotrack::instances::EightQuadrotors, cotrack::ConstantPosition, 20>;
 extern template class cotrack::TrackingNmpc<cotrack::instances::QuadHex, cotrack::ConstantPosition, 20>;
@@ -42,4 +41,5 @@ extern template class cotrack::TrackingNmpc<cotrack::instances::OneHexarotor, co
 // Benchmarks only (cotrack_bench_instances).
 extern template class cotrack::TrackingNmpc<cotrack::instances::OneQuadrotor, cotrack::ConstantVelocity, 20>;
 extern template class cotrack::TrackingNmpc<cotrack::instances::TwoQuadrotors, cotrack::ConstantVelocity, 20>;
+extern template class cotrack::TrackingNmpc<cotrack::instances::TwoQuadrotors, cotrack::ConstantPosition, 10>;
 extern template class cotrack::TrackingNmpc<cotrack::instances::TwoQuadrotors, cotrack::ConstantPosition, 40>;

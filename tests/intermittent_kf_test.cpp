@@ -49,10 +49,11 @@ Mat3<double> ray_covariance(const Vec3<double>& ray, double f_xy, double f_z) {
 template <int N>
 Vec<double, N> sample(std::mt19937_64& rng, const Mat<double, N, N>& C) {
   std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::SelfAdjointEigenSolver<Mat<double, N, N>> e(C);
+  // Dynamic size: one solver instantiation for every N (compile time).
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> e{Eigen::MatrixXd(C)};
   Vec<double, N> w;
   for (int i = 0; i < N; ++i) w(i) = n(rng) * std::sqrt(std::max(0.0, e.eigenvalues()(i)));
-  return e.eigenvectors() * w;
+  return Vec<double, N>(e.eigenvectors() * w);
 }
 
 // Chi-square quantile by the Wilson-Hilferty approximation (good to ~1e-3

@@ -61,13 +61,14 @@ Mat3<double> ray_information(const Vec3<double>& ray, double f_xy, double f_z) {
 
 template <int N>
 Mat<double, N, N> spd_sqrt(const Mat<double, N, N>& M) {
-  Eigen::SelfAdjointEigenSolver<Mat<double, N, N>> e(M);
-  return e.eigenvectors() * e.eigenvalues().cwiseSqrt().asDiagonal() * e.eigenvectors().transpose();
+  // Dynamic size: one solver instantiation for every N (compile time).
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> e{Eigen::MatrixXd(M)};
+  return Mat<double, N, N>(e.eigenvectors() * e.eigenvalues().cwiseSqrt().asDiagonal() * e.eigenvectors().transpose());
 }
 
 template <int N>
 double min_eigenvalue(const Mat<double, N, N>& M) {
-  return Eigen::SelfAdjointEigenSolver<Mat<double, N, N>>(M).eigenvalues().minCoeff();
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Eigen::MatrixXd(M)).eigenvalues().minCoeff();
 }
 
 template <int N>

@@ -84,7 +84,7 @@ void check_model(const T& model, const char* name) {
     CHECK_MATRIX_NEAR(Q, Q_quad, 1e-11 * (1.0 + Q.norm()));
     // Q symmetric positive definite for dt > 0 (Q_c is).
     CHECK_MATRIX_NEAR(Q, Q.transpose(), 0.0);
-    Eigen::SelfAdjointEigenSolver<M> eig(Q);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig{Eigen::MatrixXd(Q)};  // one instantiation for every size
     CHECK(eig.eigenvalues().minCoeff() > 0.0);
     // Semigroups: A(t1) A(t2) = A(t1 + t2); Q(t1 + t2) = A(t2) Q(t1) A(t2)ᵀ + Q(t2),
     // which is the covariance ODE's flow with no information.

@@ -276,7 +276,7 @@ int main() {
   Duo duo(quad, quad);
   Vec<double, 34> x2 = duo.hover_state({Vec3<double>(0.9, -0.4, 1.8), Vec3<double>(-0.6, 0.7, 2.1)});
   x2.segment<3>(17 + 7) = Vec3<double>(-0.1, 0.2, 0.0);
-  check_gradient<Duo, 10>(duo, x2, PerceptionObjective::TraceP, 2e-4);
+  check_gradient<Duo, 20>(duo, x2, PerceptionObjective::TraceP, 2e-4);
 
   check_hessian_at_hover();
   check_kkt<Solo>(Solo(quad), x1);
