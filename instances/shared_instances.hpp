@@ -30,7 +30,8 @@ using QuadHex = Team<Quadrotor, Hexarotor>;
 using OneHexarotor = Team<Hexarotor>;
 }  // namespace cotrack::instances
 
-// Tests and examples (cotrack_shared_instances).
+// Tests and examples (cotrack_shared_instances; the quadrotor-hexarotor team with
+// a constant-position target and the lone hexarotor are the examples' only).
 extern template class cotrack::TrackingNmpc<cotrack::instances::OneQuadrotor, cotrack::ConstantPosition, 20>;
 extern template class cotrack::TrackingNmpc<cotrack::instances::TwoQuadrotors, cotrack::ConstantPosition, 20>;
 extern template class cotrack::TrackingNmpc<cotrack::instances::FourQuadrotors, cotrack::ConstantPosition, 20>;

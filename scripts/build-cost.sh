@@ -57,7 +57,8 @@ write_unit() {  # name team target agents
   echo "$file"
 }
 
-echo "build-cost: $($cxx --version | head -1); $(nproc) cores; $(lscpu | sed -n 's/^Model name: *//p' | head -1)"
+isa=$(grep -o -w -m1 'avx512f' /proc/cpuinfo || grep -o -w -m1 'avx2' /proc/cpuinfo || echo "no AVX2")
+echo "build-cost: $($cxx --version | head -1); $(nproc) cores; $(lscpu | sed -n 's/^Model name: *//p' | head -1) ($isa)"
 echo "build-cost: flags ${flags[*]}"
 printf '%-14s %10s %12s\n' unit cpu_s peak_MB
 for entry in "${units[@]}"; do
