@@ -49,3 +49,31 @@ if(COTRACK_INSTALL)
       -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer/run.cmake)
   set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 endif()
+
+# The README, checked (tests/readme/): readme_snippet extracts the ```cpp block
+# under "Using it" (the one after the marker comment) at build time, compiles it
+# as written with our warnings, and runs it; it links the quadrotor-hexarotor
+# NMPC that instances/ compiles anyway, whose extern declaration is included
+# from the command line, so the test does not instantiate the solver again.
+# docs_links checks that every link and every file path in the Markdown files
+# names a file of the repository.
+set(readme_snippet_source ${CMAKE_CURRENT_BINARY_DIR}/readme/readme_snippet.cpp)
+add_custom_command(OUTPUT ${readme_snippet_source}
+  COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md -DOUTPUT=${readme_snippet_source}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/readme/extract_snippet.cmake
+  DEPENDS ${PROJECT_SOURCE_DIR}/README.md ${CMAKE_CURRENT_SOURCE_DIR}/readme/extract_snippet.cmake
+  COMMENT "Extracting the README's snippet")
+cotrack_add_executable(readme_snippet ${readme_snippet_source})
+target_link_libraries(readme_snippet PRIVATE cotrack_instance_quad_hex_cv)
+target_compile_options(readme_snippet PRIVATE -include shared_instances.hpp)
+add_test(NAME readme_snippet
+  COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${CMAKE_BINARY_DIR} -DPROGRAM=$<TARGET_FILE:readme_snippet>
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/readme/run_snippet.cmake)
+set_tests_properties(readme_snippet PROPERTIES TIMEOUT 600)
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME docs_links
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme/check_links.py ${PROJECT_SOURCE_DIR})
+else()
+  message(STATUS "cotrack: skipping docs_links (needs Python 3)")
+endif()
