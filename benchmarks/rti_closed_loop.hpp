@@ -5,7 +5,7 @@
 // plan with a 1 mm disturbance, so the QP always has work.
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/target.hpp>
-#include <cotrack/solve/sqp_rti.hpp>
+#include <cotrack/nmpc/tracking_nmpc.hpp>
 
 #include <array>
 #include <cmath>

@@ -12,7 +12,7 @@
 #include <cotrack/model/multirotor.hpp>
 #include <cotrack/model/target.hpp>
 #include <cotrack/ocp/team.hpp>
-#include <cotrack/solve/sqp_rti.hpp>
+#include <cotrack/nmpc/tracking_nmpc.hpp>
 
 namespace cotrack::instances {
 using Quadrotor = Multirotor<4>;

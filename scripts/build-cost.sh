@@ -41,7 +41,7 @@ write_unit() {  # name team target agents
     echo "#include <cotrack/model/presets.hpp>"
     echo "#include <cotrack/model/target.hpp>"
     echo "#include <cotrack/ocp/team.hpp>"
-    echo "#include <cotrack/solve/sqp_rti.hpp>"
+    echo "#include <cotrack/nmpc/tracking_nmpc.hpp>"
     echo "using namespace cotrack;"
     echo "using TeamT = $2;"
     echo "using Nmpc = TrackingNmpc<TeamT, $3, 20>;"

@@ -7,7 +7,7 @@
 #include <cotrack/integrate/rk4.hpp>
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/target.hpp>
-#include <cotrack/solve/sqp_rti.hpp>
+#include <cotrack/nmpc/tracking_nmpc.hpp>
 
 #include <limits>
 #include <numbers>

@@ -1,4 +1,4 @@
-// Specification of TrackingNmpc's optimisation (solve/sqp_rti.hpp,
+// Specification of TrackingNmpc's optimisation (nmpc/tracking_nmpc.hpp and ocp/tracking/,
 // solve/condense.hpp, ocp/coupled_step.hpp): the condensed QP's gradient is the
 // gradient of the nonlinear objective (central finite differences of
 // evaluate_cost), its Hessian is the objective's where the residuals vanish
@@ -8,7 +8,7 @@
 #include <cotrack/math/jacobian.hpp>
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/target.hpp>
-#include <cotrack/solve/sqp_rti.hpp>
+#include <cotrack/nmpc/tracking_nmpc.hpp>
 
 #include <cmath>
 #include <random>

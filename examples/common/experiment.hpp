@@ -16,7 +16,7 @@
 #include <cotrack/model/camera.hpp>
 #include <cotrack/sim/scenario.hpp>
 #include <cotrack/sim/step_record.hpp>
-#include <cotrack/solve/sqp_rti.hpp>
+#include <cotrack/nmpc/tracking_nmpc.hpp>
 
 namespace cotrack_examples {
 

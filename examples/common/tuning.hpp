@@ -43,7 +43,7 @@
 
 #include <cotrack/model/camera.hpp>
 #include <cotrack/ocp/costs.hpp>
-#include <cotrack/solve/sqp_rti.hpp>
+#include <cotrack/nmpc/tracking_nmpc.hpp>
 
 #include <numbers>
 

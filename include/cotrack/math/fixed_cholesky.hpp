@@ -29,4 +29,12 @@ bool fixed_cholesky(const Mat<double, D, D>& A, Mat<double, D, D>& L) noexcept {
   return true;
 }
 
+/// True if A's lower triangle is that of a positive definite matrix (its
+/// Cholesky factorisation exists and is finite).
+template <int D>
+bool is_positive_definite(const Mat<double, D, D>& A) noexcept {
+  Mat<double, D, D> L;
+  return fixed_cholesky(A, L);
+}
+
 }  // namespace cotrack

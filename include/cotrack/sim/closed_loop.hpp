@@ -44,7 +44,7 @@
 #include "cotrack/sim/scenario.hpp"
 #include "cotrack/sim/step_record.hpp"
 #include "cotrack/sim/team_plant.hpp"
-#include "cotrack/solve/sqp_rti.hpp"
+#include "cotrack/nmpc/tracking_nmpc.hpp"
 
 namespace cotrack::sim {
 

@@ -11,7 +11,7 @@
 #include "cotrack/estimate/intermittent_kf.hpp"
 #include "cotrack/math/types.hpp"
 #include "cotrack/sim/team_plant.hpp"
-#include "cotrack/solve/sqp_rti.hpp"
+#include "cotrack/nmpc/tracking_nmpc.hpp"
 
 namespace cotrack::sim {
 

@@ -24,7 +24,7 @@
 // sizes: sensitivities and add_hessian run 1.7x and 2.1-2.5x as fast as with
 // Eigen's GEMM (quadrotor, N = 20, -O3 -march=native). The coupling rows, whose
 // count is known at run time only, reach the kernel through a switch over 1-16
-// rows, 16 rows at a time (TrackingNmpc::condense), and the rank update
+// rows, 16 rows at a time (ocp/tracking/coupling_rows.hpp), and the rank update
 // H += RᵀR through the same lower-triangular update as the QP's Cholesky
 // factorisation (solve/detail/dense_cholesky.hpp), in chunks of its largest
 // depth: nothing allocates at any team size (tests/nmpc_allocation_test.cpp
