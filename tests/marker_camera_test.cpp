@@ -189,6 +189,34 @@ int main() {
     }
   }
 
+  // The alternative fit for the lead (`fit_marker_camera.py --law random-walk`):
+  // the same table under the random-walk steady state, which needs ρ ≈ 4100 and
+  // no off-centre growth; its pair figures at h = 2 m.
+  {
+    MarkerCamera alt;
+    alt.f_xy = 6.839e-7;
+    alt.f_z = 2.799e-3;
+    alt.variance_growth = 1e4;
+    alt.offcentre_lateral = 0;
+    alt.oblique_lateral = 12710;
+    alt.oblique_depth = 14.41;
+    CHECK(alt.validate() == MarkerCameraStatus::ok);
+    auto rw = [&](char s) { return random_walk_trace(static_information(alt, setup(s), V3::Zero())); };
+    const double ac = rw('a') / rw('c'), dc = rw('d') / rw('c');
+    const double trb = alt.covariance<double>(setup('b')[0].p, setup('b')[0].q, V3::Zero()).trace();
+    const double trd = alt.covariance<double>(setup('d')[0].p, setup('d')[0].q, V3::Zero()).trace();
+    const double x = best_pair_x(alt, 2, false, true);
+    const V4 level = quat_identity<double>();
+    const double single = random_walk_trace(alt.information<double>(V3(0, 0, 2), level, V3::Zero()));
+    std::printf("alternative (random-walk fit): tr R b %.3e, d %.3e; random-walk A/C %.2f, D/C %.2f; pair at h = 2 m: "
+                "best x = +-%.3f m, ray dot %.3f, one/two %.2f\n",
+                trb, trd, ac, dc, x, V3(-x, 0, -2).normalized().dot(V3(x, 0, -2).normalized()),
+                single / pair_trace(alt, x, 2, false, true));
+    CHECK(rel(ac, kTableTrP_A / kTableTrP_C) < 0.02);
+    CHECK(rel(dc, kTableTrP_D / kTableTrP_C) < 0.02);
+    CHECK(rel(trb, kTableTrR_B) < 0.02 && rel(trd, kTableTrR_D) < 0.02);
+  }
+
   // R symmetric positive definite, eigenvalues (ℓ, ℓ, δ) with r the δ
   // eigenvector, R R⁻¹ = I, closed-form R⁻¹ equal to Eigen's inverse.
   {
