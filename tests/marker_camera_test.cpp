@@ -23,6 +23,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "check.hpp"
 #include "derivative_check.hpp"
 
@@ -540,6 +541,25 @@ int main() {
     CHECK(status([](MarkerCamera& c) { c.tail_weight = 1; }) == MarkerCameraStatus::invalid_tail);
     CHECK(status([](MarkerCamera& c) { c.min_distance = 0; }) == MarkerCameraStatus::invalid_min_distance);
     CHECK(std::string(to_string(MarkerCameraStatus::invalid_marker_normal)).find("unit") != std::string::npos);
+  }
+
+  // No heap allocation when the NMPC evaluates the information (double, Dual,
+  // and the Jacobian through information_derivatives).
+  {
+    CHECK(cotrack_test::allocation_counter_works());  // the check below is not blind
+    const V4 q = quat_exp<double>(V3(0.1, -0.2, 0.3));
+    const V3 p(0.2, 0.1, 1.8), t(-0.1, 0.3, 0);
+    Vec3<D10> pd, td;
+    Vec4<D10> qd;
+    for (int i = 0; i < 3; ++i) pd(i) = D10::variable(p(i), i);
+    for (int i = 0; i < 4; ++i) qd(i) = D10::variable(q(i), 3 + i);
+    for (int i = 0; i < 3; ++i) td(i) = D10::variable(t(i), 7 + i);
+    cotrack_test::AllocationCounter count;
+    const Mat3<D10> Ld = cam.planning_information<D10>(pd, qd, td);
+    const M3 L = cam.information<double>(p, q, t);
+    const InformationDerivatives id = cam.planning_information_derivatives(p, q, t);
+    CHECK(count.allocations() == 0);
+    CHECK(std::isfinite(Ld(0, 0).a) && L.allFinite() && id.value.allFinite());
   }
 
   return cotrack_test::report("marker_camera");

@@ -54,6 +54,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <initializer_list>
 #include <numbers>
 
 #include "cotrack/math/dual.hpp"
