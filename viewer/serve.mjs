@@ -1,6 +1,6 @@
 // Static server for the replay page: the page's own files, three.js from
 // node_modules and one CSV, on 127.0.0.1 only (the page fetches the CSV, which
-// a file:// URL would not allow). Run: node serve.mjs FILE.csv [--port P].
+// a file:// URL would not allow). Run: node serve.mjs FILE.csv [--port P] [--fov DEG].
 
 import { createServer } from 'node:http';
 import { readFile, stat } from 'node:fs/promises';
@@ -58,11 +58,14 @@ if (import.meta.url === pathToFileURL(process.argv[1]).href) {
   const args = process.argv.slice(2);
   const portAt = args.indexOf('--port');
   const port = portAt >= 0 ? Number(args.splice(portAt, 2)[1]) : 8765;
+  const fovAt = args.indexOf('--fov');
+  const fov = fovAt >= 0 ? `&fov=${Number(args.splice(fovAt, 2)[1])}` : '';
   if (args.length !== 1) {
-    console.error('usage: node serve.mjs FILE.csv [--port P]');
+    console.error('usage: node serve.mjs FILE.csv [--port P] [--fov DEG]');
     process.exit(2);
   }
-  const { url } = await startServer(args[0], port);
+  const { url: base } = await startServer(args[0], port);
+  const url = base + fov;
   console.log(`serving ${args[0]} on 127.0.0.1 only; open ${url}`);
   console.log('Ctrl-C stops the server.');
 }
