@@ -49,3 +49,16 @@ if(COTRACK_INSTALL)
       -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer/run.cmake)
   set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 endif()
+
+# The 3D replay page (viewer/, docs/viewer.md) in headless Chromium, on CSVs of
+# real example runs (data/viewer/README.md). Exit 77 and a SKIP line without
+# node, Chromium or viewer/node_modules (scripts/install-viewer-deps.sh installs
+# them). Not in the sanitizer build: it runs no C++ code.
+if(NOT COTRACK_SANITIZE)
+  set(viewer_data ${CMAKE_CURRENT_SOURCE_DIR}/data/viewer)
+  add_test(NAME viewer_replay
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh ${CMAKE_SOURCE_DIR}/viewer
+      ${viewer_data}/optimal_config_dual_fov35_short.csv::fov=35 ${viewer_data}/track_moving_2_short.csv
+      ${viewer_data}/one_vs_two_short.csv)
+  set_tests_properties(viewer_replay PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
