@@ -20,6 +20,9 @@ export async function launchChromium() {
   return puppeteer.launch({
     executablePath,
     headless: true,
+    // Generous limits: CI runs this beside compiler jobs on two cores.
+    timeout: 120000,
+    protocolTimeout: 300000,
     args: ['--no-sandbox', '--disable-dev-shm-usage', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
            '--ignore-gpu-blocklist', '--hide-scrollbars', '--disable-extensions', '--no-first-run'],
   });

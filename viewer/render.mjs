@@ -15,6 +15,7 @@ export async function renderFrame(csv, { at = null, width = 1200, height = 720, 
   const browser = await launchChromium();
   try {
     const page = await browser.newPage();
+    page.setDefaultTimeout(120000);
     await page.setViewport({ width, height });
     await page.goto(url, { waitUntil: 'load' });
     const state = await page.evaluate(() => window.cotrackViewer.ready);

@@ -83,6 +83,7 @@ async function openPage(browser, csv, query) {
   const { server, url: base } = await startServer(csv);
   const url = query ? `${base}&${query}` : base;
   const page = await browser.newPage();
+  page.setDefaultTimeout(120000);
   await page.setViewport({ width: 1000, height: 700 });
   page.on('pageerror', (e) => check(false, 'page runs without script errors', e.message));
   await page.goto(url, { waitUntil: 'load' });

@@ -88,8 +88,11 @@ export class RunData {
     return ['qw', 'qx', 'qy', 'qz'].map((c) => this.value(`a${k}_${c}`, row));
   }
 
-  /** Agent k's FOV half angle [deg]. */
-  fov(k, row) { return this.hasFov ? this.value(`a${k}_fov_deg`, row) : this.fovDeg; }
+  /** Agent k's FOV half angle [deg] (the default where the column is absent or NaN: the team's own cameras). */
+  fov(k, row) {
+    const v = this.hasFov ? this.value(`a${k}_fov_deg`, row) : NaN;
+    return Number.isFinite(v) && v > 0 && v < 90 ? v : this.fovDeg;
+  }
 
   /** True if agent k's camera sees the target at `row` (hard FOV cone). */
   inView(k, row) { return this.value(`a${k}_in_view`, row, 0) > 0.5; }
