@@ -11,9 +11,11 @@
 
 #include <functional>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <cotrack/model/camera.hpp>
+#include <cotrack/sim/csv_writer.hpp>
 #include <cotrack/sim/scenario.hpp>
 #include <cotrack/sim/step_record.hpp>
 #include <cotrack/solve/sqp_rti.hpp>
@@ -55,6 +57,38 @@ struct Experiment {
 
 /// Called after every control period.
 using Observer = std::function<void(const cotrack::sim::StepRecord&)>;
+
+/// The columns the 3D replay page reads (viewer/, docs/viewer.md), for a CSV
+/// with one row per control period. An example builds its own column list,
+/// then lets this append the viewer columns that list lacks (its own names and
+/// their order stay as they are) and, per row, add() the cells of those:
+///
+///   std::vector<std::string> cols = {"t", ...};
+///   const ViewerColumns viewer(cols, e);
+///   csv.open(path, cols);
+///   run<...>(e, [&](const StepRecord& r) { csv.add(r.time)...; viewer.add(csv, r); csv.end_row(); });
+class ViewerColumns {
+ public:
+  /// Appends to `columns` the viewer columns it lacks for the team of `e`:
+  /// target_x..z, est_x..z, est_P_xx, est_P_xy, est_P_xz, est_P_yy, est_P_yz,
+  /// est_P_zz, trP, status, and per agent k a<k>_x..z, a<k>_qw..qz,
+  /// a<k>_in_view, a<k>_measured, a<k>_meas_x..z, a<k>_fov_deg.
+  ViewerColumns(std::vector<std::string>& columns, const Experiment& e);
+  /// Appends the cells of the columns the constructor added, for record `r`.
+  void add(cotrack::sim::CsvWriter& csv, const cotrack::sim::StepRecord& r) const;
+  /// Number of columns the constructor appended.
+  int size() const { return static_cast<int>(cells_.size()); }
+
+ private:
+  enum class Quantity { Target, Estimate, Covariance, TraceP, Status, Position, Attitude, InView, Measured, Measurement, Fov };
+  struct Cell {
+    Quantity quantity;
+    int agent;  ///< agent index (per-agent quantities)
+    int index;  ///< component (vectors, quaternion w x y z, covariance xx xy xz yy yz zz)
+  };
+  std::vector<Cell> cells_;
+  std::vector<double> fov_deg_;  ///< camera half angle per agent [deg] (NaN: the team's default cameras)
+};
 
 namespace detail {
 /// Simulates `e` with the team of kind K (defined in experiment_<team>.cpp).
