@@ -1,7 +1,7 @@
 // Browser test of the replay page (viewer/, docs/viewer.md): headless Chromium
 // loads the page on real example CSVs, and the test checks what the page
 // reports (window.cotrackViewer.state()) against each CSV parsed here, on its
-// own (agents, rows, time after a click and after scrubs), and pixel facts of
+// own (agents, rows, time after a click and after scrubs, play and pause), and pixel facts of
 // screenshots: the FOV cones' in-view colour is present at a row where every
 // agent sees the target and absent at a row where none does. At least one CSV
 // must have both kinds of rows.
@@ -119,6 +119,20 @@ try {
     check(Math.abs(clicked.row - expected) <= Math.max(2, csv.rows.length / 100) && clicked.time === csv.t[clicked.row],
           `${name}: a click at the slider's middle shows the middle row and its time`,
           `row ${clicked.row} (≈${expected}), t = ${clicked.time}, CSV t = ${csv.t[clicked.row]}`);
+    // Play (the button) from the slider's middle until the row moves on, with
+    // no limit on how fast (the machine may be busy), then pause (the API, as
+    // the run may have ended meanwhile): the row must stay.
+    await page.select('#speed', '2');
+    await page.click('#play');
+    await page.waitForFunction((r) => window.cotrackViewer.state().row > r, { timeout: 120000 }, clicked.row);
+    await page.evaluate(() => window.cotrackViewer.pause());
+    const paused = await page.evaluate(() => window.cotrackViewer.state());
+    await page.evaluate(() => new Promise((ok) => setTimeout(() => requestAnimationFrame(ok), 300)));
+    const still = await page.evaluate(() => window.cotrackViewer.state());
+    const label = await page.$eval('#play', (el) => el.textContent);
+    check(paused.speed === 2 && !still.playing && label === 'play' && still.row === paused.row && paused.row > clicked.row &&
+          still.time === csv.t[still.row], `${name}: play at 2× moves on, pause holds the row`,
+          `row ${clicked.row} → ${paused.row}, then ${still.row}`);
     const last = csv.rows.length - 1;
     const end = await scrubTo(page, last);
     check(end.row === last && end.time === csv.t[last], `${name}: scrub to the last row`, `page t = ${end.time}, CSV t = ${csv.t[last]}`);
