@@ -27,8 +27,10 @@ function state() {
   };
 }
 
+/** Mirrors the state into <pre id="state"> for scripts that read the DOM. */
 function publish() { $('state').textContent = JSON.stringify(state()); }
 
+/** Fills the panel's table with the current row's facts. */
 function facts() {
   const rowsOut = [['t', `${fmt(run.time[row], 4)} s`], ['row', `${row + 1} / ${run.rows}`]];
   for (const c of run.traceColumns) rowsOut.push([c.replace('trP', 'tr P').replace('nmpc_', 'NMPC '), `${fmt(run.value(c, row), 3)} m²`]);
@@ -51,6 +53,7 @@ function facts() {
   }));
 }
 
+/** Fills the legend and the notes (the fallbacks used for missing columns). */
 function legend(opts) {
   const items = [];
   for (let k = 0; k < run.agents; ++k) items.push([AGENT_COLORS[k % AGENT_COLORS.length], `a${k}: body, trail, ${run.hasMeasurements ? 'measurement rays' : 'sight ray while in view'}`]);
@@ -108,6 +111,7 @@ function setRow(r) {
 /** Jumps to the row shown at time `t` [s] (the last row with time ≤ t). */
 function seek(t) { setRow(run.rowAt(t)); }
 
+/** Starts (from the beginning if at the end) or stops playback. */
 function setPlaying(on) {
   playing = on && !!run;
   $('play').textContent = playing ? 'pause' : 'play';
@@ -116,6 +120,7 @@ function setPlaying(on) {
   publish();
 }
 
+/** Animation loop: advances the playback clock by wall time × speed and renders. */
 function frame(now) {
   if (playing && run) {
     if (lastFrame !== null) {

@@ -17,6 +17,7 @@ export const AGENT_COLORS = [0xff8f00, 0x8e24aa, 0x00acc1, 0x6d4c41, 0xd81b60, 0
 
 const ARM = 0.25;  // arm length of the drawn multirotor [m], about twice the thesis quadrotor's so it reads at room scale
 
+/** A one-pixel line material of `color`. */
 function lineMaterial(color, opts = {}) { return new THREE.LineBasicMaterial({ color, ...opts }); }
 
 /** A text label that always faces the camera. */
@@ -77,6 +78,7 @@ class FovCone {
     this.fovDeg = NaN;
   }
 
+  /** Rebuilds the cone for half angle `fovDeg` [deg] (only when it changed). */
   setFov(fovDeg) {
     if (fovDeg === this.fovDeg) return;
     this.fovDeg = fovDeg;
@@ -99,6 +101,7 @@ class FovCone {
     }
   }
 
+  /** Colours the cone by whether the camera sees the target. */
   setInView(inView) {
     const c = inView ? IN_VIEW_COLOR : OUT_OF_VIEW_COLOR;
     this.fill.color.setHex(c);
@@ -124,6 +127,7 @@ function segment(color, opacity) {
 }
 
 const Y = new THREE.Vector3(0, 1, 0);
+/** Stretches `ray` from point `a` to point `b` (hidden when they coincide). */
 function setSegment(ray, a, b) {
   const from = new THREE.Vector3(...a), d = new THREE.Vector3(...b).sub(from);
   const length = d.length();
@@ -157,6 +161,7 @@ export class RunScene {
     this.resize(container);
   }
 
+  /** Creates every object of the run once; show() only moves and recolours them. */
   build() {
     const run = this.run, n = run.rows;
     const pts = [];
@@ -291,5 +296,6 @@ export class RunScene {
     this.render();
   }
 
+  /** Draws the scene as it is. */
   render() { this.renderer.render(this.scene, this.camera); }
 }
