@@ -57,10 +57,14 @@ endif()
 if(NOT COTRACK_SANITIZE)
   set(viewer_data ${CMAKE_CURRENT_SOURCE_DIR}/data/viewer)
   add_test(NAME viewer_replay
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh ${CMAKE_SOURCE_DIR}/viewer
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh viewer_test.mjs ${CMAKE_SOURCE_DIR}/viewer
       ${viewer_data}/optimal_config_dual_fov35_short.csv::fov=35 ${viewer_data}/track_moving_2_short.csv
       ${viewer_data}/one_vs_two_short.csv)
   set_tests_properties(viewer_replay PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # The page's ellipsoid and CSV logic in node alone (no browser needed).
+  add_test(NAME viewer_page_logic
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh page_logic_test.mjs ${CMAKE_SOURCE_DIR}/viewer)
+  set_tests_properties(viewer_page_logic PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
 # The examples' writer of those columns (examples/common/experiment.hpp).
 if(COTRACK_BUILD_EXAMPLES)
