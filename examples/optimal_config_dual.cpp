@@ -98,6 +98,7 @@ int main(int argc, char** argv) {
   for (const char* p : {"a0", "a1"})
     for (const char* c : {"_x", "_y", "_z", "_qw", "_qx", "_qy", "_qz", "_in_view"}) cols.push_back(std::string(p) + c);
   for (const char* c : {"ray_dot", "trP", "nmpc_trP", "cost_total", "cost_perception", "disturbance", "status", "qp_iterations", "step_us"}) cols.push_back(c);
+  const ViewerColumns viewer(cols, e);  // what the replay page needs beyond these (docs/viewer.md)
   if (!csv.open(opt.path("optimal_config_dual.csv"), cols)) {
     std::fprintf(stderr, "cannot write to %s\n", opt.out.c_str());
     return 2;
@@ -110,7 +111,9 @@ int main(int argc, char** argv) {
       csv.add(r.agent[i].position).add(r.agent[i].attitude).add(r.agent[i].in_view ? 1.0 : 0.0);
     csv.add(dot).add(r.trace_P).add(r.planned_trace_P).add(r.nmpc.cost.total()).add(r.nmpc.cost.perception);
     csv.add(double(r.disturbances)).add(double(static_cast<int>(r.nmpc.status))).add(double(r.nmpc.qp_iterations));
-    csv.add(r.step_us()).end_row();
+    csv.add(r.step_us());
+    viewer.add(csv, r);
+    csv.end_row();
     times.push_back(r.time);
     dots.push_back(dot);
     traces.push_back(r.trace_P);

@@ -77,3 +77,28 @@ if(Python3_Interpreter_FOUND)
 else()
   message(STATUS "cotrack: skipping docs_links (needs Python 3)")
 endif()
+
+# The 3D replay page (viewer/, docs/viewer.md) in headless Chromium, on CSVs of
+# real example runs (data/viewer/README.md). Exit 77 and a SKIP line without
+# node, Chromium or viewer/node_modules (scripts/install-viewer-deps.sh installs
+# them). Not in the sanitizer build: it runs no C++ code.
+if(NOT COTRACK_SANITIZE)
+  set(viewer_data ${CMAKE_CURRENT_SOURCE_DIR}/data/viewer)
+  add_test(NAME viewer_replay
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh viewer_test.mjs ${CMAKE_SOURCE_DIR}/viewer
+      ${viewer_data}/optimal_config_dual_fov35_short.csv::fov=35 ${viewer_data}/track_moving_2_short.csv
+      ${viewer_data}/one_vs_two_short.csv)
+  set_tests_properties(viewer_replay PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # The page's ellipsoid and CSV logic in node alone (no browser needed).
+  add_test(NAME viewer_page_logic
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh page_logic_test.mjs ${CMAKE_SOURCE_DIR}/viewer)
+  set_tests_properties(viewer_page_logic PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()
+# The examples' writer of those columns (examples/common/experiment.hpp).
+if(COTRACK_BUILD_EXAMPLES)
+  cotrack_add_executable(viewer_columns_test viewer/viewer_columns_test.cpp)
+  target_include_directories(viewer_columns_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(viewer_columns_test PRIVATE cotrack_examples_common)
+  add_test(NAME viewer_columns COMMAND viewer_columns_test)
+  set_tests_properties(viewer_columns PROPERTIES LABELS viewer TIMEOUT 300)
+endif()
