@@ -27,12 +27,15 @@
 // it is, so (c) and (d) coincide here; the thesis measured (d) 2.75× worse in
 // tr R because its tag was seen obliquely, an effect our model leaves out.
 //
-// Output: one_vs_two.csv (t, tr P series), static_setups.csv (table 6.2 rows),
+// Output: one_vs_two.csv (t, tr P series), one_vs_two_1.csv and one_vs_two_2.csv
+// (each closed loop for the replay page, docs/viewer.md), static_setups.csv (table 6.2 rows),
 // and the summary mean_trP_1, mean_trP_2, ratio_1_over_2, static_a..d_trP.
 
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <string>
+#include <vector>
 
 #include <cotrack/estimate/intermittent_kf.hpp>
 #include <cotrack/model/target.hpp>
@@ -63,12 +66,22 @@ Series closed_loop(TeamKind team, const Options& opt, double duration) {
     e.scenario.agents.push_back(free_agent(p));
     e.cameras.push_back(pinhole_camera());
   }
+  // The run itself, for the replay page: one_vs_two_<agents>.csv (docs/viewer.md).
+  std::vector<std::string> cols = {"t"};
+  const ViewerColumns viewer(cols, e);
+  sim::CsvWriter csv;
+  const bool replay = csv.open(opt.path("one_vs_two_" + std::to_string(team_size(team)) + ".csv"), cols);
   Series s;
   run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
     s.t.push_back(r.time);
     s.ikf.push_back(r.trace_P);
     s.nmpc.push_back(r.planned_trace_P);
+    if (!replay) return;
+    csv.add(r.time);
+    viewer.add(csv, r);
+    csv.end_row();
   });
+  csv.close();
   return s;
 }
 
