@@ -1,13 +1,20 @@
 // Specification of the embedded filter's implicit covariance step
-// (CovarianceStep in ocp/coupled_step.hpp): X - p - h f_P(X, W) = 0.
-// - ConstantPosition (A_c = 0, H = I) takes the closed form: its residual is at
-//   rounding level and X is positive definite, for covariances from 1e-6 to 1 m²,
-//   no camera, one camera (information weak along its line of sight) or several,
-//   repeated eigenvalues of RᵀWR, and steps from 1 ms to 0.5 s;
+// (CovarianceStep in ocp/coupled_step.hpp) against the Kalman-Bucy ODE as
+// KalmanBucy::derivative states it (estimate/kalman_bucy.hpp), not against the
+// rate function the step's Newton iteration zeroes:
+// - The step is backward Euler for dP/dt = derivative(P, W): X - p - h·derivative(X, W)
+//   is at rounding level relative to the equation's terms. ConstantPosition
+//   (A_c = 0, H = I) takes the closed form there, for covariances from 1e-6 to
+//   1 m², no camera, one camera (information weak along its line of sight) or
+//   several, repeated eigenvalues of RᵀWR, and steps from 1 ms to 0.5 s;
 //   eigenvalue spreads of RᵀWR up to 1e7 (where it decomposes RᵀWR by Jacobi
-//   rotations instead of interpolating); with no camera X = p + h Q_c exactly; a
-//   covariance that is not positive definite or an indefinite W is left to
-//   Newton's method.
+//   rotations instead of interpolating); X is positive definite; with no camera
+//   X = p + h Q_c exactly; a covariance that is not positive definite or an
+//   indefinite W is left to Newton's method.
+// - It integrates that ODE: n steps of h/n converge to a fine RK4 integration of
+//   derivative() at first order, and their Richardson extrapolation agrees with
+//   it to second order; the ODE's equilibrium, found by integrating it to steady
+//   state, is kept by a step of any length.
 // - The derivatives it leaves for the implicit function theorem match central
 //   differences of the solution in p and in W.
 // - A drifting 3-D target (A_c ≠ 0) and ConstantVelocity go through Newton's
@@ -61,17 +68,18 @@ Mat3<double> random_information(int cameras) {
   return W;
 }
 
-/// ‖X - p - h f_P(X, W)‖ relative to the size of the equation's terms
-/// ‖X‖ + ‖p‖ + h ‖A_c X + X A_cᵀ‖ + h ‖Q_c‖ + h ‖XΛX‖ (full matrices): with strong
-/// information hXΛX and p nearly cancel, so rounding is relative to them.
+/// ‖X - p - h·derivative(X, W)‖ relative to the size of the equation's terms
+/// ‖X‖ + ‖p‖ + h ‖A_c X + X A_cᵀ‖ + h ‖Q_c‖ + h ‖X HᵀWH X‖ (full matrices): with
+/// strong information hXΛX and p nearly cancel, so rounding is relative to them.
 template <class Target>
 double relative_residual(const KalmanBucy<Target>& kb, const Vec<double, KalmanBucy<Target>::n>& p,
                          const Mat3<double>& W, double h, const Vec<double, KalmanBucy<Target>::n>& X) {
   using KB = KalmanBucy<Target>;
-  const auto G = (X - p - h * covariance_rate_value(kb, X, W)).eval();
-  const auto Xm = KB::template unpack<double>(X);
-  const auto AX = (kb.target.A_c() * Xm).eval();
-  const auto XLX = (Xm * information_times(W, Xm)).eval();
+  using MatD = Mat<double, KB::dim, KB::dim>;
+  const auto G = (X - p - h * kb.template derivative<double>(X, W)).eval();
+  const MatD Xm = KB::template unpack<double>(X);
+  const MatD AX = kb.target.A_c() * Xm;
+  const MatD XLX = Xm * Target::H().transpose() * W * Target::H() * Xm;
   const double terms = Xm.norm() + KB::template unpack<double>(p).norm() +
                        h * ((AX + AX.transpose()).norm() + kb.target.Q_c().norm() + XLX.norm());
   return G.norm() / terms;
@@ -216,11 +224,108 @@ void newton_handles_the_rest() {
     CHECK(!step.converged);
   }
 }
+
+/// dP/dt = derivative(P, W) over [0, t] by classical RK4 in m equal steps.
+template <class Target>
+Vec<double, KalmanBucy<Target>::n> rk4_flow(const KalmanBucy<Target>& kb, Vec<double, KalmanBucy<Target>::n> p,
+                                            const Mat3<double>& W, double t, int m) {
+  using V = Vec<double, KalmanBucy<Target>::n>;
+  const double dt = t / m;
+  for (int i = 0; i < m; ++i) {
+    const V k1 = kb.template derivative<double>(p, W);
+    const V k2 = kb.template derivative<double>(V(p + 0.5 * dt * k1), W);
+    const V k3 = kb.template derivative<double>(V(p + 0.5 * dt * k2), W);
+    const V k4 = kb.template derivative<double>(V(p + dt * k3), W);
+    p += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+  }
+  return p;
+}
+
+/// n steps of length h/n, each solved by CovarianceStep.
+template <class Target>
+Vec<double, KalmanBucy<Target>::n> implicit_steps(const KalmanBucy<Target>& kb, Vec<double, KalmanBucy<Target>::n> p,
+                                                  const Mat3<double>& W, double h, int n, bool& converged) {
+  CovarianceStep<Target> step;
+  for (int i = 0; i < n; ++i) {
+    step.solve(kb, p, W, h / n, nullptr, false);
+    converged = converged && step.converged;
+    p = step.p_next;
+  }
+  return p;
+}
+
+/// The step integrates the Kalman-Bucy ODE: over h = 50 ms with strong
+/// information (relaxation rates of several 100 s⁻¹, so one step is far from
+/// the flow), n = 1000 and 2000 steps of h/n (h/n·rate < 0.04) approach the fine
+/// RK4 flow P(h) with error ~ c/n, and the Richardson extrapolation
+/// 2 X_2n - X_n removes that first-order term.
+template <class Target>
+void steps_converge_to_the_flow(int cameras) {
+  using KB = KalmanBucy<Target>;
+  const KB kb{Target{}};
+  const double h = 0.05;
+  const Vec<double, KB::n> p = KB::template pack<double>(random_spd<KB::dim>(1e-2));
+  const Mat3<double> W = random_information(cameras);
+  // The reference: 4000 RK4 steps (h·rate ≈ 5e-3 each), confirmed by 2000.
+  const Vec<double, KB::n> flow = rk4_flow(kb, p, W, h, 4000);
+  const double flow_error = (rk4_flow(kb, p, W, h, 2000) - flow).norm() / flow.norm();
+  bool converged = true;
+  const Vec<double, KB::n> X1 = implicit_steps(kb, p, W, h, 1, converged);
+  const Vec<double, KB::n> Xn = implicit_steps(kb, p, W, h, 1000, converged);
+  const Vec<double, KB::n> X2n = implicit_steps(kb, p, W, h, 2000, converged);
+  CHECK(converged);
+  const double e1 = (X1 - flow).norm() / flow.norm(), en = (Xn - flow).norm() / flow.norm(),
+               e2n = (X2n - flow).norm() / flow.norm();
+  const double extrapolated = (2 * X2n - Xn - flow).norm() / flow.norm();
+  std::printf("flow (%d cameras, dim %d): RK4 2000 vs 4000 steps %.1e; implicit steps 1: %.2e, 1000: %.2e, "
+              "2000: %.2e (ratio %.3f), extrapolated %.2e\n",
+              cameras, KB::dim, flow_error, e1, en, e2n, en / e2n, extrapolated);
+  // Observed over these cases: RK4 agreement ≤ 1.1e-12, e1/en ≥ 340, ratio
+  // within 0.017 of 2, extrapolated ≤ 0.017 e2n and ≤ 1.9e-7 (its remainder is
+  // O(1/n²), so it shrinks against e2n as 1/n).
+  CHECK(flow_error <= 1e-11);
+  CHECK(e1 > 100 * en);                      // one step of 50 ms is not the flow: this is not trivial
+  CHECK(std::abs(en / e2n - 2.0) <= 0.05);   // first order
+  CHECK(extrapolated <= 0.05 * e2n);         // the first-order term is all there is to leading order
+  CHECK(extrapolated <= 1e-6);
+}
+
+/// The ODE's equilibrium P∞ (derivative(P∞, W) = 0), found by integrating it to
+/// steady state with RK4, is a fixed point of the step at every step length:
+/// backward Euler keeps equilibria exactly, which the NMPC's quasi-steady
+/// perception cost relies on (file comment of ocp/coupled_step.hpp).
+template <class Target>
+void equilibrium_is_kept() {
+  using KB = KalmanBucy<Target>;
+  const KB kb{Target{}};
+  const Mat3<double> W = random_information(3);  // every direction observed: P∞ exists
+  // Slowest relaxation for 3 random cameras is 2√(qλ_min) with λ_min ≥ ~10 m⁻²,
+  // so 10 s of flow is 60+ time constants.
+  const Vec<double, KB::n> P_inf = rk4_flow(kb, KB::template pack<double>(random_spd<KB::dim>(1e-2)), W, 10.0, 100000);
+  const double stationarity = kb.template derivative<double>(P_inf, W).norm() / kb.target.Q_c().norm();
+  CHECK(stationarity <= 1e-11);
+  for (const double h : {1e-3, 0.05, 0.5}) {
+    CovarianceStep<Target> step;
+    step.solve(kb, P_inf, W, h, nullptr, false);
+    CHECK(step.converged);
+    const double moved = (step.p_next - P_inf).norm() / P_inf.norm();
+    std::printf("equilibrium (dim %d, h = %g s): |derivative(P_inf)|/|Q_c| %.1e, step moved it by %.1e\n", KB::dim, h,
+                stationarity, moved);
+    CHECK(moved <= 1e-12);
+  }
+}
 }  // namespace
 
 int main() {
   closed_form_solves_the_step();
   derivatives_match_finite_differences();
   newton_handles_the_rest();
+  steps_converge_to_the_flow<ConstantPosition>(1);
+  steps_converge_to_the_flow<ConstantPosition>(3);
+  steps_converge_to_the_flow<DriftingTarget>(2);
+  steps_converge_to_the_flow<ConstantVelocity>(2);
+  equilibrium_is_kept<ConstantPosition>();
+  equilibrium_is_kept<DriftingTarget>();
+  equilibrium_is_kept<ConstantVelocity>();
   return cotrack_test::report("covariance_step");
 }
