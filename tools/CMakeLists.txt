@@ -1,0 +1,2 @@
+# Programs that exercise cotrack as a whole rather than demonstrate it.
+add_subdirectory(campaign)

@@ -1,0 +1,10 @@
+// One thesis quadrotor: the campaign's mission loop for this team, on its NMPC from
+// instances/ (one file per team so that the loops compile in parallel).
+#include "mission_loop.hpp"
+
+namespace cotrack_campaign::detail {
+MissionResult fly_one_quadrotor(const MissionSpec& spec) {
+  const auto q = cotrack::presets::thesis_quadrotor();
+  return fly(cotrack::instances::OneQuadrotor(q), spec);
+}
+}  // namespace cotrack_campaign::detail

@@ -1,0 +1,10 @@
+// Two thesis quadrotors: the campaign's mission loop for this team, on its NMPC from
+// instances/ (one file per team so that the loops compile in parallel).
+#include "mission_loop.hpp"
+
+namespace cotrack_campaign::detail {
+MissionResult fly_two_quadrotors(const MissionSpec& spec) {
+  const auto q = cotrack::presets::thesis_quadrotor();
+  return fly(cotrack::instances::TwoQuadrotors(q, q), spec);
+}
+}  // namespace cotrack_campaign::detail
