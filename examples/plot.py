@@ -13,6 +13,7 @@ examples write that is present in DIR becomes one or more PNGs next to it:
   track_moving_N.csv        -> track_moving_N.png (6.11/6.13), _measurements.png (6.14), _inputs.png (6.12)
   timing_histogram.csv      -> timing_histogram.png         (6.15)
   heterogeneous.csv         -> heterogeneous.png
+  campaign.csv (+ campaign_losses.csv) -> campaign.png     (tools/campaign: tr P, regain and step time histograms)
 """
 
 import os
@@ -279,6 +280,36 @@ def plot_heterogeneous(d, out, written):
     save(fig, os.path.join(out, "heterogeneous.png"), written)
 
 
+def plot_campaign(d, losses, out, written):
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4), constrained_layout=True)
+    ok = d[d["steps"] > 0]
+    for col, label in (("trP_p50", "median"), ("trP_p90", "90th percentile")):
+        v = ok[col][np.isfinite(ok[col]) & (ok[col] > 0)]
+        if v.size:
+            axes[0].hist(v, bins=np.logspace(np.log10(v.min()), np.log10(v.max() * 1.01), 40), alpha=0.6, label=label)
+    axes[0].set_xscale("log")
+    axes[0].set_xlabel("tr P per mission [m²]")
+    axes[0].set_ylabel("missions")
+    axes[0].legend()
+    if losses is not None and losses.size:
+        regained = np.atleast_1d(losses["regain_s"])[np.atleast_1d(losses["regained"]) == 1]
+        axes[1].hist(regained, bins=40, color="C2")
+        axes[1].axvline(3.0, color="k", ls="--", lw=1, label="3 s")
+        axes[1].legend()
+        axes[1].set_title(f"{regained.size} regained, {np.sum(np.atleast_1d(losses['regained']) == 0)} not")
+    axes[1].set_xlabel("time to regain the target after a loss [s]")
+    axes[1].set_ylabel("losses")
+    for col, label in (("step_us_p50", "median"), ("step_us_p99", "99th percentile")):
+        axes[2].hist(ok[col] / 1000, bins=40, alpha=0.6, label=label)
+    axes[2].set_xlabel("NMPC step time per mission [ms]")
+    axes[2].set_ylabel("missions")
+    axes[2].legend()
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Mission campaign: {len(d)} missions")
+    save(fig, os.path.join(out, "campaign.png"), written)
+
+
 def main():
     out = sys.argv[1] if len(sys.argv) > 1 else "out"
     written = []
@@ -299,6 +330,9 @@ def main():
         plot_timing(load(path("timing_histogram.csv")), out, written)
     if os.path.exists(path("heterogeneous.csv")):
         plot_heterogeneous(load(path("heterogeneous.csv")), out, written)
+    if os.path.exists(path("campaign.csv")):
+        losses = load(path("campaign_losses.csv")) if os.path.exists(path("campaign_losses.csv")) else None
+        plot_campaign(np.atleast_1d(load(path("campaign.csv"))), losses, out, written)
     if not written:
         print(f"plot.py: no example CSV files in {out}/")
         return 1
