@@ -107,7 +107,7 @@ inline const char* to_string(CrashKind c) {
   return "unknown";
 }
 
-inline constexpr int kStatusKinds = 8;     ///< NmpcStatus values (solve/sqp_rti.hpp)
+inline constexpr int kStatusKinds = 8;     ///< NmpcStatus values (nmpc/status.hpp)
 inline constexpr int kMaxLossesRecorded = 32;
 
 /// What one mission measured (trivially copyable: it crosses a pipe).
