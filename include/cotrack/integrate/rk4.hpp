@@ -33,6 +33,7 @@
 
 #include "cotrack/math/dual.hpp"
 #include "cotrack/model/concepts.hpp"
+#include "cotrack/solve/detail/fixed_rows_product.hpp"
 
 namespace cotrack {
 
@@ -100,10 +101,14 @@ class Rk4 {
       StateJacobian local_x;
       InputJacobian local_u;
       xk = substep_with_sensitivity(xk, u, h, local_x, local_u);
-      // ∂x_{s+1}/∂(x0, u) = ∂x_{s+1}/∂x_s · ∂x_s/∂(x0, u) + [0 ∂x_{s+1}/∂u].
-      const StateJacobian chained_x = local_x * dx_dx;
-      dx_du = local_x * dx_du + local_u;
+      // ∂x_{s+1}/∂(x0, u) = ∂x_{s+1}/∂x_s · ∂x_s/∂(x0, u) + [0 ∂x_{s+1}/∂u], by the
+      // register-blocked kernel: Eigen's general product costs seconds of
+      // compilation per model for this rarely taken path.
+      StateJacobian chained_x;
+      detail::fixed_rows_product<nx, nx>(local_x.data(), nx, dx_dx.data(), nx, nx, chained_x.data(), nx);
+      detail::fixed_rows_product_add<nx, nx>(local_x.data(), nx, dx_du.data(), nx, nu, local_u.data(), nx);
       dx_dx = chained_x;
+      dx_du = local_u;
     }
     return xk;
   }

@@ -180,33 +180,42 @@ class Multirotor {
                                                Mat<double, P, nx>& D_t) const {
     static_assert(P >= nx + nu, "transposed_stage_sensitivity: D_t needs nx + nu rows");
     const JacobianBlocks b = jacobian_blocks(x, u);
+    // Plain loops over whole columns (one Eigen type per P) rather than block
+    // expressions of seven shapes: the same arithmetic, far fewer instantiations.
+    using Column = Eigen::Map<Vec<double, P>>;
+    using ConstColumn = Eigen::Map<const Vec<double, P>>;
     if (D_prev_t == nullptr) {
       D_t.setZero();
     } else {
-      const Mat<double, P, nx>& Dp = *D_prev_t;
-      // Column i = c·(D_prev_t's columns of block 1 times A(i, block 1)ᵀ + the
-      // same for block 2), A's rows being the columns of the transposed blocks.
-      const auto terms = [&](int i, int first_col, const auto& first_t, int r, int second_col, const auto& second_t) {
-        constexpr int n1 = std::decay_t<decltype(first_t)>::RowsAtCompileTime;
-        constexpr int n2 = std::decay_t<decltype(second_t)>::RowsAtCompileTime;
-        D_t.col(i) = c * (Dp.template middleCols<n1>(first_col).lazyProduct(first_t.col(r)) +
-                          Dp.template middleCols<n2>(second_col).lazyProduct(second_t.col(r)));
+      const double* Dp = D_prev_t->data();
+      // Column i = c·Σ_j A(i, j) D_prev_t.col(j) over the two non-zero blocks of A's
+      // row i; `first` and `second` hold A(i, ·) on those blocks, contiguously.
+      const auto combine = [&](int i, int first_col, const double* first, int n1, int second_col,
+                               const double* second, int n2) {
+        Vec<double, P> sum = first[0] * ConstColumn(Dp + first_col * P);
+        for (int k = 1; k < n1; ++k) sum += first[k] * ConstColumn(Dp + (first_col + k) * P);
+        for (int k = 0; k < n2; ++k) sum += second[k] * ConstColumn(Dp + (second_col + k) * P);
+        Column(D_t.data() + i * P) = c * sum;
       };
-      for (int r = 0; r < 3; ++r) D_t.col(ip + r) = c * Dp.col(iv + r);
-      for (int r = 0; r < 4; ++r) terms(iq + r, iq, b.qq_t, r, iw, b.qw_t);
-      for (int r = 0; r < 3; ++r) terms(iv + r, iq, b.vq_t, r, ig, b.vg_t);
-      for (int r = 0; r < 3; ++r) terms(iw + r, iw, b.ww_t, r, ig, b.wg_t);
-      D_t.template middleCols<NR>(ig).setZero();
+      for (int r = 0; r < 3; ++r) Column(D_t.data() + (ip + r) * P) = c * ConstColumn(Dp + (iv + r) * P);
+      for (int r = 0; r < 4; ++r) combine(iq + r, iq, b.qq_t.col(r).data(), 4, iw, b.qw_t.col(r).data(), 3);
+      for (int r = 0; r < 3; ++r) combine(iv + r, iq, b.vq_t.col(r).data(), 4, ig, b.vg_t.col(r).data(), NR);
+      for (int r = 0; r < 3; ++r) combine(iw + r, iw, b.ww_t.col(r).data(), 3, ig, b.wg_t.col(r).data(), NR);
+      for (int r = 0; r < NR; ++r) Column(D_t.data() + (ig + r) * P).setZero();
     }
-    // + [A B]ᵀ, by its non-zero blocks (already transposed).
-    D_t.template block<3, 3>(iv, ip).diagonal().array() += 1.0;
-    D_t.template block<4, 4>(iq, iq) += b.qq_t;
-    D_t.template block<3, 4>(iw, iq) += b.qw_t;
-    D_t.template block<4, 3>(iq, iv) += b.vq_t;
-    D_t.template block<NR, 3>(ig, iv) += b.vg_t;
-    D_t.template block<3, 3>(iw, iw) += b.ww_t;
-    D_t.template block<NR, 3>(ig, iw) += b.wg_t;
-    D_t.template block<nu, NR>(nx, ig).diagonal().array() += 1.0;
+    // + [A B]ᵀ, by its non-zero blocks (already transposed, column-major).
+    const auto add_block = [&](int row, int col, const double* block, int rows, int cols) {
+      for (int j = 0; j < cols; ++j)
+        for (int i = 0; i < rows; ++i) D_t(row + i, col + j) += block[j * rows + i];
+    };
+    for (int r = 0; r < 3; ++r) D_t(iv + r, ip + r) += 1.0;
+    add_block(iq, iq, b.qq_t.data(), 4, 4);
+    add_block(iw, iq, b.qw_t.data(), 3, 4);
+    add_block(iq, iv, b.vq_t.data(), 4, 3);
+    add_block(ig, iv, b.vg_t.data(), NR, 3);
+    add_block(iw, iw, b.ww_t.data(), 3, 3);
+    add_block(ig, iw, b.wg_t.data(), NR, 3);
+    for (int r = 0; r < NR; ++r) D_t(nx + r, ig + r) += 1.0;
     return b.f;
   }
 
