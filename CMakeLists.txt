@@ -43,6 +43,20 @@ if(COTRACK_BUILD_TESTS OR COTRACK_BUILD_EXAMPLES OR COTRACK_BUILD_BENCHMARKS)
   add_subdirectory(instances)
 endif()
 
+# Optional DDS transport (dds/, include/cotrack/dds/): only this target needs Cyclone DDS.
+option(COTRACK_DDS "Build cotrack::dds where Cyclone DDS (and its idlc) is installed" ON)
+# Debian ships Cyclone's IDL compiler (cyclonedds-tools) as a program, not a CMake target.
+if(COTRACK_DDS)
+  find_package(CycloneDDS 0.10 QUIET CONFIG)
+  find_program(COTRACK_IDLC idlc)
+endif()
+if(COTRACK_DDS AND CycloneDDS_FOUND AND COTRACK_IDLC)
+  add_subdirectory(dds)
+  message(STATUS "cotrack: Cyclone DDS ${CycloneDDS_VERSION} found, cotrack::dds available")
+else()
+  message(STATUS "cotrack: Cyclone DDS (with idlc) not found, cotrack::dds (DDS transport) disabled")
+endif()
+
 if(COTRACK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -4,7 +4,8 @@
 # root (or with sudo) on Debian 12.
 set -euo pipefail
 
-packages=(cmake g++ make libeigen3-dev libsundials-dev libbenchmark-dev python3-matplotlib time)
+packages=(cmake g++ make libeigen3-dev libsundials-dev libbenchmark-dev python3-matplotlib time
+          cyclonedds-dev cyclonedds-tools)
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

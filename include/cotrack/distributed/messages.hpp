@@ -3,7 +3,8 @@
 // a camera measurement of the target and a plan (the poses along an agent's
 // horizon). Both are fixed-size, trivially copyable structs of plain numbers,
 // so publishing one copies bytes and allocates nothing, and the DDS transport
-// maps them one to one onto its IDL types (dds/cotrack_msgs.idl).
+// maps them one to one onto its IDL types (dds/cotrack_msgs.idl; on the
+// wire `sequence` is `sequence_number`, as `sequence` is an IDL keyword).
 
 #include <array>
 #include <cstdint>
