@@ -13,3 +13,8 @@ cotrack_add_executable(qp_solve qp_solve.cpp)
 # Fixed-step closed loop for callgrind (instruction counts per control step).
 cotrack_add_executable(nmpc_profile nmpc_profile.cpp)
 target_link_libraries(nmpc_profile PRIVATE cotrack_bench_instances)
+# One-way plan and measurement latency of cotrack::dds over loopback (docs/distributed.md).
+if(TARGET cotrack::dds)
+  cotrack_add_executable(dds_latency dds_latency.cpp)
+  target_link_libraries(dds_latency PRIVATE cotrack::dds)
+endif()
