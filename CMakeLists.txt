@@ -54,7 +54,7 @@ if(COTRACK_DDS AND CycloneDDS_FOUND AND COTRACK_IDLC)
   add_subdirectory(dds)
   message(STATUS "cotrack: Cyclone DDS ${CycloneDDS_VERSION} found, cotrack::dds available")
 else()
-  message(STATUS "cotrack: Cyclone DDS (with idlc) not found, cotrack::dds (DDS transport) disabled")
+  message(STATUS "cotrack: cotrack::dds (DDS transport) disabled: COTRACK_DDS is OFF or Cyclone DDS 0.10 with idlc not found")
 endif()
 
 if(COTRACK_BUILD_TESTS)

@@ -142,7 +142,7 @@ const char* loopback_config() { return detail::kLoopbackConfig; }
 struct DdsTransport::Impl {
   static constexpr std::size_t kBatch = 16;
 
-  Impl(const DdsSettings& s) : domain_id(s.domain_id), self(s.self), inbox(s.self, s.team_size) {}
+  explicit Impl(const DdsSettings& s) : domain_id(s.domain_id), self(s.self), inbox(s.self, s.team_size) {}
 
   std::uint32_t domain_id;
   distributed::AgentId self;
