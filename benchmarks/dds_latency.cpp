@@ -57,8 +57,8 @@ void print_quantiles(const char* kind, std::vector<double> us, std::uint32_t sen
               us.back());
 }
 
-int send(std::uint32_t domain, std::uint32_t count, double rate) {
-  dds::DdsTransport t(dds::DdsSettings{.domain_id = domain, .topic_namespace = "cotrack_bench", .self = 0, .team_size = 2});
+int send(std::uint32_t domain, const std::string& ns, std::uint32_t count, double rate) {
+  dds::DdsTransport t(dds::DdsSettings{.domain_id = domain, .topic_namespace = ns, .self = 0, .team_size = 2});
   if (!t.wait_for_readers(1, 10s)) return 1;
   std::this_thread::sleep_for(200ms);  // let the receiver's discovery settle too
   PlanMessage p;
@@ -83,8 +83,8 @@ int send(std::uint32_t domain, std::uint32_t count, double rate) {
   return 0;
 }
 
-int receive(std::uint32_t domain, std::uint32_t count) {
-  dds::DdsTransport t(dds::DdsSettings{.domain_id = domain, .topic_namespace = "cotrack_bench", .self = 1, .team_size = 2});
+int receive(std::uint32_t domain, const std::string& ns, std::uint32_t count) {
+  dds::DdsTransport t(dds::DdsSettings{.domain_id = domain, .topic_namespace = ns, .self = 1, .team_size = 2});
   std::vector<double> measurement_us, plan_us;
   measurement_us.reserve(count);
   plan_us.reserve(count);
@@ -122,10 +122,11 @@ int main(int argc, char** argv) {
   const auto count = argc > 2 ? static_cast<std::uint32_t>(std::strtoul(argv[2], nullptr, 10)) : 2000u;
   const double rate = argc > 3 ? std::strtod(argv[3], nullptr) : 500.0;
   if (count == 0 || !(rate > 0.0)) return 2;
+  const std::string ns = "cotrack_bench_" + std::to_string(getpid());  // this run's topics only
   const pid_t child = fork();  // before any DDS call
   if (child < 0) return 1;
-  if (child == 0) _exit(send(domain, count, rate));
-  const int rc = receive(domain, count);
+  if (child == 0) _exit(send(domain, ns, count, rate));
+  const int rc = receive(domain, ns, count);
   int status = 0;
   waitpid(child, &status, 0);
   return rc == 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : 1;

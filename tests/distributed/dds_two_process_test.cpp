@@ -82,9 +82,9 @@ bool same(const PlanMessage& a, const PlanMessage& b) {
 
 // One agent of two: sends its messages (and the malformed ones), receives the
 // other's, checks them; returns the process's exit code.
-int run_agent(std::uint32_t domain, AgentId self) {
+int run_agent(std::uint32_t domain, const std::string& ns, AgentId self) {
   const AgentId other = 1 - self;
-  dds::DdsTransport t(dds::DdsSettings{.domain_id = domain, .topic_namespace = "cotrack_test", .self = self, .team_size = 2});
+  dds::DdsTransport t(dds::DdsSettings{.domain_id = domain, .topic_namespace = ns, .self = self, .team_size = 2});
   CHECK(t.wait_for_readers(1, 10s));
 
   MeasurementMessage nan_z = measurement(self, 100);
@@ -150,6 +150,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   const auto domain = static_cast<std::uint32_t>(std::strtoul(argv[1], nullptr, 10));
+  // Topics of this run only (another run in the same domain does not interfere).
+  const std::string ns = "cotrack_test_" + std::to_string(getpid());
   // Fork before any DDS call: each process creates its own participant.
   const pid_t child = fork();
   if (child < 0) {
@@ -158,11 +160,11 @@ int main(int argc, char** argv) {
   }
   alarm(30);  // a process that hangs is killed, and the test fails
   if (child == 0) {
-    const int rc = run_agent(domain, 1);
+    const int rc = run_agent(domain, ns, 1);
     std::fflush(stdout);
     _exit(rc);
   }
-  const int parent = run_agent(domain, 0);
+  const int parent = run_agent(domain, ns, 0);
   int status = 0;
   CHECK(waitpid(child, &status, 0) == child);
   const bool child_ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
