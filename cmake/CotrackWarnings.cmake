@@ -18,6 +18,14 @@ if(COTRACK_SANITIZE)
     -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(cotrack_warnings INTERFACE -fsanitize=address,undefined)
 endif()
+# COTRACK_FUZZ (fuzz/, clang only): every own target is instrumented for
+# libFuzzer's coverage and built with ASan and UBSan, so that the NMPC instance
+# the fuzz targets link is explored and checked as well.
+if(COTRACK_FUZZ)
+  target_compile_options(cotrack_warnings INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(cotrack_warnings INTERFACE -fsanitize=address,undefined)
+endif()
 
 # cotrack_add_executable(name source... [SUNDIALS]): one of our own programs,
 # linked to cotrack (and cotrack::sundials when asked and available).

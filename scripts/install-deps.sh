@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Installs the Debian packages that the build, tests, benchmarks, plots and
-# scripts/build-cost.sh (time) need, skipping those already present. Run as
+# Installs the Debian packages that the build, tests, benchmarks, plots,
+# scripts/build-cost.sh (time) and the fuzz preset (clang 14 with libFuzzer) need, skipping those already present. Run as
 # root (or with sudo) on Debian 12.
 set -euo pipefail
 
-packages=(cmake g++ make libeigen3-dev libsundials-dev libbenchmark-dev python3-matplotlib time)
+packages=(cmake g++ make libeigen3-dev libsundials-dev libbenchmark-dev python3-matplotlib time clang-14 libclang-rt-14-dev)
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs dependencies, builds and runs every test. Optional argument: the CMake
-# preset (default, debug, asan). Exits non-zero on any failure.
+# preset (default, debug, asan, fuzz). Exits non-zero on any failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 preset=${1:-default}

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# One fuzzing run on one core: run.sh FUZZER SECONDS WORK_DIR SEED_DIR...
+# New inputs go to WORK_DIR/corpus, a finding to WORK_DIR/ (crash-*, leak-*,
+# timeout-*, oom-*); the seed directories are only read. Exits non-zero on a
+# finding. libFuzzer's final statistics (exec/s, coverage) end the output.
+set -euo pipefail
+fuzzer=$1 seconds=$2 work=$3
+shift 3
+mkdir -p "$work/corpus"
+exec "$fuzzer" -max_total_time="$seconds" -print_final_stats=1 -rss_limit_mb=4096 -timeout=60 \
+  -artifact_prefix="$work/" "$work/corpus" "$@"
