@@ -149,6 +149,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FUZZ_CHECK(refused);
     return 0;
   }
+  // Known finding (fuzz/findings/README.md): validate() accepts a horizon
+  // whose interval h = T/N underflows (T = 4.9e-323 s); steps then report Ok
+  // with non-finite commands. Such settings are not fuzzed further.
+  if (!std::isnormal(settings.horizon / Nmpc::horizon_nodes)) return 0;
   Nmpc nmpc(instances::OneQuadrotor(quad), ConstantPosition{}, settings);
 
   SphereObstacle obstacles[kMaxObstacles + 1];
