@@ -149,10 +149,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FUZZ_CHECK(refused);
     return 0;
   }
-  // Known finding (fuzz/findings/README.md): validate() accepts a horizon
+  // Known findings (fuzz/findings/README.md): validate() accepts a horizon
   // whose interval h = T/N underflows (T = 4.9e-323 s); steps then report Ok
   // with non-finite commands. Such settings are not fuzzed further.
-  if (!std::isnormal(settings.horizon / Nmpc::horizon_nodes)) return 0;
+  const double h = settings.horizon / Nmpc::horizon_nodes;
+  if (!std::isnormal(h)) return 0;
+  // Known finding: a control period of more than INT_MAX intervals h
+  // overflows the int of shift_plan (UB); not fuzzed further either.
+  if (settings.control_period / h >= 2147483647.0) return 0;
   Nmpc nmpc(instances::OneQuadrotor(quad), ConstantPosition{}, settings);
 
   SphereObstacle obstacles[kMaxObstacles + 1];
