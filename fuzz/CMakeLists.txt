@@ -1,4 +1,4 @@
-# libFuzzer targets (fuzz/README.md), built by the fuzz preset with clang. Each
+# libFuzzer targets (docs/fuzzing.md), built by the fuzz preset with clang. Each
 # also becomes a short CTest run from its seed corpus (label fuzz), writing the
 # inputs it finds to a corpus in the build tree, never to the repository.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
