@@ -136,7 +136,9 @@ void check_result(const Nmpc& nmpc, const NmpcResult& r, bool target_valid, cons
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   fuzz::FuzzInput in(data, size);
   const NmpcSettings settings = read_settings(in);
-  const bool settings_valid = settings.validate() == nullptr;
+  // What the constructor accepts: valid settings whose interval h = T/N is a normal number.
+  const bool settings_valid =
+      settings.validate() == nullptr && std::isnormal(settings.horizon / Nmpc::horizon_nodes);
   const bool default_settings = size == 0 || (data[0] & 1) == 0;
   const instances::Quadrotor quad = presets::thesis_quadrotor();
   if (!settings_valid) {
@@ -149,14 +151,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FUZZ_CHECK(refused);
     return 0;
   }
-  // Known findings (fuzz/findings/README.md): validate() accepts a horizon
-  // whose interval h = T/N underflows (T = 4.9e-323 s); steps then report Ok
-  // with non-finite commands. Such settings are not fuzzed further.
-  const double h = settings.horizon / Nmpc::horizon_nodes;
-  if (!std::isnormal(h)) return 0;
-  // Known finding: a control period of more than INT_MAX intervals h
-  // overflows the int of shift_plan (UB); not fuzzed further either.
-  if (settings.control_period / h >= 2147483647.0) return 0;
   Nmpc nmpc(instances::OneQuadrotor(quad), ConstantPosition{}, settings);
 
   SphereObstacle obstacles[kMaxObstacles + 1];
@@ -187,12 +181,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   };
   set_target(in.byte());
 
-  // Known finding (fuzz/findings/README.md): a first step whose state is
-  // finite but extreme (a rotor force of 1e6 N) ends in NumericalFailure and
-  // leaves non-finite constant constraint rows; every later step then fails
-  // (QpFailed), reset() or not. Inputs with a NumericalFailure among the
-  // fuzzed steps skip the recovery requirement.
-  bool numerical_failure = false;
   const int steps = 1 + in.byte() % 4;
   for (int i = 0; i < steps; ++i) {
     const std::uint8_t what = in.byte();
@@ -202,7 +190,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const Covariance P = read_covariance(in);
     const NmpcResult r = nmpc.step(x, P);
     trace("fuzzed step", r);
-    numerical_failure = numerical_failure || r.status == NmpcStatus::NumericalFailure;
     check_result(nmpc, r, target_valid, x, P);
   }
 
@@ -220,6 +207,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FUZZ_CHECK(r.status != NmpcStatus::InvalidCovariance);
     planned = r.source == InputSource::Plan;
   }
-  if (default_settings && !numerical_failure) FUZZ_CHECK(planned);
+  if (default_settings) FUZZ_CHECK(planned);
   return 0;
 }

@@ -263,7 +263,53 @@ void invalid_obstacles_and_settings_are_refused() {
   CHECK(refused([&](NmpcSettings& s) { s.information_floor = inf; }));
   CHECK(refused([&](NmpcSettings& s) { s.avoidance.weight = inf; }));
   CHECK(refused([&](NmpcSettings& s) { s.quaternion_tolerance = inf; }));
+  // Times that would make h or τ underflow, or a period beyond the plan
+  // (fuzz/findings/nmpc_horizon_underflow, nmpc_shift_int_overflow).
+  CHECK(refused([](NmpcSettings& s) { s.horizon = 4.9e-323; }));
+  CHECK(refused([](NmpcSettings& s) { s.horizon = 1e-307; }));  // normal, but h = T / 20 is not
+  CHECK(refused([](NmpcSettings& s) { s.control_period = 1e-310; }));
+  CHECK(refused([](NmpcSettings& s) { s.control_period = 2 * s.horizon; }));
+  CHECK(!refused([](NmpcSettings& s) { s.control_period = s.horizon; }));
   CHECK(!refused([](NmpcSettings&) {}));
+}
+
+// A first step from an absurd but finite state (rotor forces of 1e20 N) fails,
+// and must not poison what the controller keeps: the force rows are built once,
+// and were built from that step's non-finite linearisation
+// (fuzz/findings/nmpc_cold_step_poisons_rows). Valid steps afterwards plan again.
+void an_absurd_first_state_does_not_poison_the_controller() {
+  const Quad quad = presets::thesis_quadrotor();
+  TrackingNmpc<Solo, ConstantPosition, N> nmpc(Solo(quad), ConstantPosition{}, NmpcSettings{});
+  nmpc.set_static_target(Vec3<double>::Zero());
+  Vec<double, 17> absurd = quad.hover_state(Vec3<double>(0.3, 0, 2));
+  absurd.segment<4>(Quad::ig).setConstant(1e20);
+  const NmpcResult first = nmpc.step(absurd, Mat3<double>::Identity() * 1e-2);
+  CHECK(first.status != NmpcStatus::Ok);
+  CHECK(commands_within_bounds(nmpc));
+  const Vec<double, 17> hover = quad.hover_state(Vec3<double>(0.3, 0, 2));
+  int ok = 0;
+  for (int i = 0; i < 5; ++i) {
+    ok += nmpc.step(hover, Mat3<double>::Identity() * 1e-2).status == NmpcStatus::Ok;
+    CHECK(commands_within_bounds(nmpc));
+  }
+  CHECK(ok >= 4);
+}
+
+// The last line of defence: whatever rate reaches the command, it leaves finite
+// and within bounds (a NaN passes through min/max clipping unless caught).
+void the_rotor_command_never_passes_a_nan() {
+  const Quad quad = presets::thesis_quadrotor();
+  const Solo team(quad);
+  RotorCommand<Solo> command(team, 0.05);
+  const Vec<double, 17> x = quad.hover_state(Vec3<double>(0, 0, 1));
+  Vec<double, 4> u(std::numeric_limits<double>::quiet_NaN(), 1e9, -std::numeric_limits<double>::infinity(), 0.5);
+  command.set(x, u);
+  CHECK(command.rate().allFinite() && command.force().allFinite());
+  CHECK_NEAR(command.rate()(0), 0.0, 0.0);
+  CHECK(command.rate()(1) > 0 && command.rate()(1) <= quad.params.rate_max(1));
+  CHECK_NEAR(command.rate()(2), 0.0, 0.0);
+  CHECK_NEAR(command.rate()(3), 0.5, 1e-9);
+  CHECK(((command.force() - x.segment<4>(Quad::ig)) / 0.05 - command.rate()).cwiseAbs().maxCoeff() < 1e-6);
 }
 
 void heterogeneous_team_runs() {
@@ -297,6 +343,8 @@ int main() {
   random_states_never_leave_the_bounds();
   bad_input_is_rejected_and_recovered_from();
   invalid_obstacles_and_settings_are_refused();
+  an_absurd_first_state_does_not_poison_the_controller();
+  the_rotor_command_never_passes_a_nan();
   heterogeneous_team_runs();
   return cotrack_test::report("nmpc_robustness");
 }

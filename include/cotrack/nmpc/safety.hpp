@@ -57,7 +57,7 @@ class RotorCommand {
   /// force first, then the rate that reaches it, so that force = γ0 + τ·rate
   /// whenever γ0 is within its bounds; only a γ0 outside them by more than
   /// τ·rate_max leaves the (bounded) force unreachable. A non-finite γ0 is
-  /// taken as hover.
+  /// taken as hover, a non-finite rate as zero (clipping alone would pass a NaN).
   void set(const State& x0, const Input& u0) {
     TeamT::for_each_agent([&](auto I) {
       using A = typename TeamT::template Agent<decltype(I)::value>;
@@ -66,7 +66,11 @@ class RotorCommand {
       const auto lim = [&](const Input& v) { return v.template segment<au>(off); };
       Vec<double, au> gamma = x0.template segment<au>(TeamT::template x_offset<I> + A::ig);
       if (!gamma.allFinite()) gamma = lim(limits_.hover);
-      const Vec<double, au> rate = u0.template segment<au>(off).cwiseMax(lim(limits_.rate_min)).cwiseMin(lim(limits_.rate_max));
+      Vec<double, au> rate;
+      for (int r = 0; r < au; ++r) {
+        const double v = u0(off + r);
+        rate(r) = std::isfinite(v) ? std::clamp(v, limits_.rate_min(off + r), limits_.rate_max(off + r)) : 0.0;
+      }
       const Vec<double, au> force =
           (gamma + tau_ * rate).cwiseMax(lim(limits_.gamma_min)).cwiseMin(lim(limits_.gamma_max));
       rate_.template segment<au>(off) =

@@ -42,8 +42,12 @@ struct NmpcSettings {
 
   /// nullptr when valid, else what is wrong.
   const char* validate() const {
-    if (!(horizon > 0) || !std::isfinite(horizon)) return "horizon must be positive and finite";
-    if (!std::isfinite(control_period)) return "control_period must be finite";
+    // A subnormal horizon makes h = T/N underflow to 0 (fuzz/findings/nmpc_horizon_underflow).
+    if (!(horizon > 0) || !std::isnormal(horizon)) return "horizon must be positive, finite and normal";
+    if (!std::isfinite(control_period) || (control_period > 0 && !std::isnormal(control_period)))
+      return "control_period must be finite, and normal if positive";
+    // A period beyond the horizon would leave no plan to follow between steps.
+    if (control_period > horizon) return "control_period must not exceed the horizon";
     if (sqp_iterations < 1) return "sqp_iterations must be at least 1";
     if (!(perception_weight >= 0) || !std::isfinite(perception_weight)) return "perception_weight must be >= 0";
     if (!(variance_guard > 0) || !std::isfinite(variance_guard)) return "variance_guard must be positive and finite";

@@ -202,6 +202,8 @@ class TrackingNmpc {
 
   static const NmpcSettings& checked(const NmpcSettings& s) {
     if (const char* e = s.validate()) throw std::invalid_argument(std::string("cotrack::TrackingNmpc: ") + e);
+    if (!std::isnormal(s.horizon / N))
+      throw std::invalid_argument("cotrack::TrackingNmpc: the shooting interval horizon / N is not a normal number");
     return s;
   }
 

@@ -47,7 +47,7 @@ template <class L>
 void shift_plan(const typename L::Team& team, const typename L::Covariance& covariance,
                 const typename L::TargetPrediction& target, double h, double tau, Workspace<L>& w) {
   constexpr int N = L::horizon;
-  const double s = tau / h;
+  const double s = std::min(tau / h, N + 1.0);  // beyond the horizon all is tail; no int overflow
   const int whole = static_cast<int>(std::floor(s + 1e-9));
   const double frac = std::max(0.0, s - whole);
   for (int k = 0; k <= N; ++k) {

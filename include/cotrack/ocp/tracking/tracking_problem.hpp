@@ -171,8 +171,12 @@ class TrackingProblem {
       for (int j = 0; j < N; ++j)
         for (int r = 0; r < au; ++r) H_(j * nu + off + r, j * nu + off + r) += wu;
     });
-    if (!force_rows_built_) build_force_rows(w, A_);
-    force_rows_built_ = true;
+    // Built once, from a finite linearisation: rows taken from a non-finite one
+    // would stay in every later QP (fuzz/findings/nmpc_cold_step_poisons_rows).
+    if (!force_rows_built_) {
+      build_force_rows(w, A_);
+      force_rows_built_ = std::isfinite(A_.topRows(N * nu).sum());
+    }
     coupling_.condense(settings_, w, H_);
     if (distance_.per_node() > 0) {
       H_(num_variables, num_variables) = settings_.distance_constraints.violation_weight;
