@@ -42,6 +42,8 @@ using namespace cotrack_campaign;
 
 struct CampaignOptions {
   int missions = 100;
+  int first = 0;  ///< index of the first mission flown
+  std::string dump_qp;  ///< --dump-qp DIR (MissionSpec::dump_qp_dir)
   std::string out = "out/campaign";
   unsigned long long seed = 1;
   bool short_run = false;
@@ -54,9 +56,10 @@ struct CampaignOptions {
 
 [[noreturn]] void usage(const char* argv0, int code) {
   std::printf("Randomised closed-loop mission campaign (issue 20, docs/campaign.md)\n\n"
-              "usage: %s [--missions M] [--out DIR] [--seed S] [--short] [--check] [--threads T]\n"
-              "          [--duration SECONDS] [--distance-tolerance M] [--fault KIND]\n"
+              "usage: %s [--missions M] [--first I] [--out DIR] [--seed S] [--short] [--check] [--threads T]\n"
+              "          [--duration SECONDS] [--distance-tolerance M] [--dump-qp DIR] [--fault KIND]\n"
               "  --missions M   number of missions (default 100)\n"
+              "  --first I      fly missions I .. I+M-1 of the seed (default 0)\n"
               "  --out DIR      output folder (default out/campaign)\n"
               "  --seed S       campaign seed (default 1); mission i is the same for the same S\n"
               "  --short        5 s missions instead of 20 s\n"
@@ -65,6 +68,7 @@ struct CampaignOptions {
               "  --duration S   simulated seconds per mission (overrides --short)\n"
               "  --distance-tolerance M  --check fails only on distance violations deeper than M [m]\n"
               "                 (default 0; the summary counts every violation either way)\n"
+              "  --dump-qp DIR  write the QPs of each mission's first capped or failed steps to DIR\n"
               "  --fault KIND   test only: throw|abort|segfault|nonfinite|bound|distance|unanswered in every\n"
               "                 third mission, to see the campaign isolate and count it\n",
               argv0);
@@ -81,6 +85,8 @@ CampaignOptions parse(int argc, char** argv) {
     };
     if (a == "--help" || a == "-h") usage(argv[0], 0);
     else if (a == "--missions") o.missions = std::atoi(value().c_str());
+    else if (a == "--first") o.first = std::atoi(value().c_str());
+    else if (a == "--dump-qp") o.dump_qp = value();
     else if (a == "--out") o.out = value();
     else if (a == "--seed") o.seed = std::strtoull(value().c_str(), nullptr, 10);
     else if (a == "--short") o.short_run = true;
@@ -105,7 +111,7 @@ CampaignOptions parse(int argc, char** argv) {
   }
   if (o.duration <= 0) o.duration = o.short_run ? 5.0 : 20.0;
   if (o.threads <= 0) o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  if (o.missions < 1 || !std::isfinite(o.duration) || !(o.distance_tolerance >= 0)) usage(argv[0], 2);
+  if (o.missions < 1 || o.first < 0 || !std::isfinite(o.duration) || !(o.distance_tolerance >= 0)) usage(argv[0], 2);
   return o;
 }
 
@@ -224,6 +230,7 @@ void write_csv(const std::string& path, const std::vector<MissionResult>& result
                "max_regain_s,visible_fraction,trP_p50,trP_p90,trP_max,rms_estimate_error,step_us_p50,step_us_p99,"
                "step_us_max,injections,injections_unanswered,plant_failures");
   for (const char* s : kStatusNames) std::fprintf(f, ",status_%s", s);
+  std::fprintf(f, ",qp_failed_infeasible,qp_failed_numerical,qp_failed_other");
   std::fprintf(f, ",static_target,max_target_speed,wind_force,latency_max,dropout_max,outlier_probability,"
                   "position_noise,mass_scale_min,mass_scale_max,rotor_time_constant_max,obstacles\n");
   for (const MissionResult& r : results) {
@@ -241,6 +248,7 @@ void write_csv(const std::string& path, const std::vector<MissionResult>& result
                  r.trP_max, r.rms_estimate_error, r.step_us_p50, r.step_us_p99, r.step_us_max, r.injections,
                  r.injections_unanswered, r.plant_failures);
     for (int s : r.statuses) std::fprintf(f, ",%d", s);
+    std::fprintf(f, ",%d,%d,%d", r.qp_failed_infeasible, r.qp_failed_numerical, r.qp_failed_other);
     std::fprintf(f, ",%d,%.3f,%.3f,%.4f,%.3f,%.4f,%.4f,%.3f,%.3f,%.4f,%d\n", r.static_target, r.max_target_speed,
                  r.wind_force, r.latency_max, r.dropout_max, r.outlier_probability, r.position_noise, r.mass_scale_min,
                  r.mass_scale_max, r.rotor_time_constant_max, r.obstacles);
@@ -266,6 +274,7 @@ int main(int argc, char** argv) {
   const CampaignOptions opt = parse(argc, argv);
   std::error_code ec;
   std::filesystem::create_directories(opt.out, ec);
+  if (!opt.dump_qp.empty()) std::filesystem::create_directories(opt.dump_qp, ec);
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
 
@@ -279,7 +288,8 @@ int main(int argc, char** argv) {
   for (int w = 0; w < opt.threads; ++w)
     workers.emplace_back([&] {
       for (int i = next++; i < opt.missions && !g_stop.load(); i = next++) {
-        MissionSpec spec = draw_mission(opt.seed, i, opt.duration);
+        MissionSpec spec = draw_mission(opt.seed, opt.first + i, opt.duration);
+        spec.dump_qp_dir = opt.dump_qp;
         if (opt.fault != TestFault::None && i % 3 == 0) {
           spec.fault = opt.fault;
           if (spec.fault == TestFault::UnansweredInput) {
@@ -318,7 +328,8 @@ int main(int argc, char** argv) {
   write_losses((std::filesystem::path(opt.out) / "campaign_losses.csv").string(), flown);
 
   long crashes = 0, nonfinite = 0, bounds = 0, distance = 0, distance_beyond_tolerance = 0, lost = 0, regained = 0,
-       censored = 0, injections = 0, unanswered = 0, tracked_ok = 0, plant_failures = 0;
+       censored = 0, injections = 0, unanswered = 0, tracked_ok = 0, plant_failures = 0, failed_infeasible = 0,
+       failed_numerical = 0, failed_other = 0;
   std::array<long, kStatusKinds> statuses{};
   std::vector<double> trp50, trp90, us50, us99, regains;
   double us_max = 0, max_distance_violation = 0;
@@ -340,6 +351,9 @@ int main(int argc, char** argv) {
     injections += r.injections;
     unanswered += r.injections_unanswered;
     plant_failures += r.plant_failures;
+    failed_infeasible += r.qp_failed_infeasible;
+    failed_numerical += r.qp_failed_numerical;
+    failed_other += r.qp_failed_other;
     tracked_ok += r.regained_within_3s == r.lost_events - r.censored_losses ? 1 : 0;
     for (int s = 0; s < kStatusKinds; ++s) statuses[static_cast<std::size_t>(s)] += r.statuses[static_cast<std::size_t>(s)];
     trp50.push_back(r.trP_p50);
@@ -354,7 +368,8 @@ int main(int argc, char** argv) {
   const long completed = static_cast<long>(flown.size()) - crashes;
   std::printf("statuses:");
   for (int s = 0; s < kStatusKinds; ++s) std::printf(" %s=%ld", kStatusNames[s], statuses[static_cast<std::size_t>(s)]);
-  std::printf("\n");
+  std::printf(" (qp_failed: infeasible=%ld numerical_failure=%ld other=%ld)\n", failed_infeasible, failed_numerical,
+              failed_other);
   std::printf("campaign: %zu of %d missions of %.0f s in %.1f s on %d threads (%s), %.3f missions/s\n", flown.size(),
               opt.missions, opt.duration, wall, opt.threads, cpu_name().c_str(), flown.size() / wall);
   std::printf("summary: missions=%zu crashes=%ld nonfinite=%ld bound_violations=%ld distance_violations=%ld "

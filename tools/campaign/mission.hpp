@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <cotrack/math/types.hpp>
@@ -90,7 +91,13 @@ struct MissionSpec {
   std::vector<std::pair<int, Injection>> injections;  ///< (control step, bad input)
   /// Test only (campaign --fault): corrupts what the checks see, to show they catch it.
   TestFault fault = TestFault::None;
+  /// Not empty: the QPs of the first kMaxQpDumps capped and of the first
+  /// kMaxQpDumps failed steps are written there (solve/qp_io.hpp's format) as m<index>_k<step>_<status>.qp.
+  std::string dump_qp_dir;
 };
+
+/// QPs dumped per mission and kind (capped, failed) at most (MissionSpec::dump_qp_dir).
+inline constexpr int kMaxQpDumps = 4;
 
 /// Kinds of crash a mission can end in (none: it completed).
 enum class CrashKind { None, Exception, Signal, Exit, NoResult };
@@ -141,6 +148,9 @@ struct MissionResult {
   double trP_p50 = 0, trP_p90 = 0, trP_max = 0;  ///< filter's tr P [m²] after perception start
   double step_us_p50 = 0, step_us_p99 = 0, step_us_max = 0;  ///< NMPC step time, thread CPU time [µs]
   std::array<int, kStatusKinds> statuses{};  ///< steps per NmpcStatus
+  /// QpFailed steps by the QP's last status: Infeasible, NumericalFailure, other
+  /// (of the solve without the distance rows when they were dropped).
+  int qp_failed_infeasible = 0, qp_failed_numerical = 0, qp_failed_other = 0;
   int injections = 0;              ///< bad inputs fed
   int injections_unanswered = 0;   ///< bad inputs not answered by their status (InvalidState/Covariance/Target)
   int plant_failures = 0;          ///< plant integration failures

@@ -39,6 +39,7 @@
 #include <cotrack/sim/camera_simulator.hpp>
 #include <cotrack/sim/random.hpp>
 #include <cotrack/sim/team_plant.hpp>
+#include <cotrack/solve/qp_io.hpp>
 
 #include "mission.hpp"
 #include "shared_instances.hpp"
@@ -162,6 +163,7 @@ MissionResult fly(TeamT team, const MissionSpec& spec) {
   bool seen_once = false, lost = false, perception_on = false;
   double lost_at = 0;
   std::size_t next_injection = 0;
+  int dumped_capped = 0, dumped_failed = 0;  // QPs written to spec.dump_qp_dir
 
   auto fuse_due = [&](double t) {
     for (sim::CameraSimulator& cam : cameras)
@@ -270,6 +272,21 @@ MissionResult fly(TeamT team, const MissionSpec& spec) {
     const NmpcResult r = nmpc.step(x_meas, P0);
     step_us.push_back(static_cast<float>(thread_cpu_us() - cpu0));
     ++res.statuses[static_cast<std::size_t>(std::clamp(static_cast<int>(r.status), 0, kStatusKinds - 1))];
+    if (r.status == NmpcStatus::QpFailed) {
+      if (r.qp_status == QpStatus::Infeasible) ++res.qp_failed_infeasible;
+      else if (r.qp_status == QpStatus::NumericalFailure) ++res.qp_failed_numerical;
+      else ++res.qp_failed_other;
+    }
+    const bool capped = r.status == NmpcStatus::QpIterationLimit;
+    int& dumped = capped ? dumped_capped : dumped_failed;
+    if (!spec.dump_qp_dir.empty() && dumped < kMaxQpDumps && (capped || r.status == NmpcStatus::QpFailed)) {
+      const QpProblem qp{nmpc.qp_hessian(),         nmpc.qp_gradient(),         nmpc.qp_constraints(),
+                         nmpc.qp_lower_bounds(),    nmpc.qp_upper_bounds(),     nmpc.qp_row_lower_bounds(),
+                         nmpc.qp_row_upper_bounds()};
+      const std::string path = spec.dump_qp_dir + "/m" + std::to_string(spec.index) + "_k" + std::to_string(k) + "_" +
+                               to_string(r.status) + "_" + to_string(r.qp_status) + ".qp";
+      if (write_qp_file(path, qp).ok()) ++dumped;
+    }
     res.max_plan_distance_slack = std::max(res.max_plan_distance_slack, r.distance_violation);
     res.distance_relaxed_steps += r.distance_relaxed ? 1 : 0;
     res.distance_dropped_steps += r.distance_dropped ? 1 : 0;

@@ -7,10 +7,12 @@ namespace cotrack {
 /// bounds-respecting input (see TrackingNmpc::feedback for the fallback).
 enum class NmpcStatus {
   Ok,                  ///< QP solved; the input is the new plan's first
-  QpIterationLimit,    ///< QP hit its iteration cap; its best iterate, clipped to the bounds, was applied
+  /// QP hit its iteration cap; its last iterate, clipped to the rate bounds and
+  /// moved onto the rotor-force rows, was applied
+  QpIterationLimit,
   /// QP reported solved, but its plan misses a rotor-force row by more than
-  /// NmpcSettings::plan_force_tolerance (a badly scaled QP's rounding); the plan
-  /// was applied, its first input clipped to the bounds like every command.
+  /// NmpcSettings::plan_force_tolerance (a badly scaled QP's rounding); the step
+  /// was applied after being moved onto the force rows.
   QpInaccurate,
   QpFailed,            ///< QP infeasible or numerically failed: fallback input used
   InvalidState,        ///< non-finite agent state or a quaternion far from unit norm: fallback used, nothing changed

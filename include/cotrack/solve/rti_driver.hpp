@@ -49,8 +49,8 @@ concept RtiProblem = requires(P p, const P cp, const typename P::Measurement& m,
 /// How an iteration ended.
 enum class RtiStatus {
   Ok,                ///< QP solved, step applied
-  QpIterationLimit,  ///< QP capped; its best iterate (clipped to the bounds) was applied
-  QpInaccurate,      ///< QP solved, but the applied step misses a row (P::step_accurate)
+  QpIterationLimit,  ///< QP capped; its last iterate, as P::take_step makes it, was applied
+  QpInaccurate,      ///< QP solved, but its step missed a row (P::step_accurate)
   QpFailed,          ///< QP infeasible or failed: nothing applied, the plan is not to be trusted
   NumericalFailure   ///< the linearisation or the step was not finite: the plan was dropped
 };

@@ -5,9 +5,11 @@
 //   γ_a,k = γ_a,k(plan) + Δγ_a,k,   Δγ_a,k = h Σ_{j<k} Δu_a,j,   k = 1..N,
 // the same at every linearisation point: the rows are built once. Their bounds
 // are relaxed to what the rate bounds can reach, so that the QP stays feasible
-// from a state outside the force bounds.
+// from a state outside the force bounds; a step that misses them (a capped
+// QP's dual iterate) is moved onto them before it is applied.
 
 #include <algorithm>
+#include <array>
 #include <tuple>
 
 #include "cotrack/ocp/tracking/workspace.hpp"
@@ -54,7 +56,11 @@ void build_force_rows(const Workspace<L>& w, Eigen::MatrixXd& A) {
 
 /// Simple bounds on Δu from the rate limits around the plan's inputs, and the
 /// force rows' bounds for the zero-input prediction of w, each relaxed to the
-/// band the rate bounds can reach. Returns whether any row was relaxed.
+/// band the rate bounds can reach from the rows before it. Reach is taken
+/// jointly, not row by row: Δγ_k is confined to row k's band, so row k+1 can
+/// reach only that band plus h [lb_k, ub_k]; relaxing each row against the
+/// reach from Δγ_0 = 0 alone left bands that no Δu meets together (an
+/// infeasible QP). Returns whether any row was relaxed.
 template <class L>
 bool force_bounds(const Workspace<L>& w, const RotorLimits<typename L::Team>& limits, double h,
                   Eigen::VectorXd& lb, Eigen::VectorXd& ub, Eigen::VectorXd& lbA, Eigen::VectorXd& ubA) {
@@ -71,6 +77,8 @@ bool force_bounds(const Workspace<L>& w, const RotorLimits<typename L::Team>& li
       lb.template segment<au>(j * nu + off) = rate_min - w.u[j].template segment<au>(off);
       ub.template segment<au>(j * nu + off) = rate_max - w.u[j].template segment<au>(off);
     }
+    // [reach_lo, reach_hi]: the Δγ_k that Δu within its bounds reaches while
+    // meeting rows 1..k-1.
     Vec<double, au> reach_lo = Vec<double, au>::Zero(), reach_hi = Vec<double, au>::Zero();
     for (int k = 1; k <= N; ++k) {
       reach_lo += h * lb.template segment<au>((k - 1) * nu + off);
@@ -95,6 +103,8 @@ bool force_bounds(const Workspace<L>& w, const RotorLimits<typename L::Team>& li
         hi = std::max(hi, lo);
         lbA((k - 1) * nu + off + r) = lo;
         ubA((k - 1) * nu + off + r) = hi;
+        reach_lo(r) = std::max(reach_lo(r), lo);
+        reach_hi(r) = std::min(reach_hi(r), hi);
       }
     }
   });
@@ -121,6 +131,45 @@ bool force_rows_hold(const Eigen::MatrixXd& A, const Eigen::VectorXd& du, const 
     }
   });
   return hold;
+}
+
+/// Moves a step du that misses force rows onto them (lb ≤ du ≤ ub given): a
+/// capped QP returns its last dual iterate, which meets only the constraints
+/// in its working set, and applied as it is, it planned rotor forces newtons
+/// outside their bounds, from which the plan diverged. Per agent and rotor,
+/// a backward pass finds the Δγ_k from which the later rows stay reachable
+/// (row k's band ∩ (next set - h [lb_k, ub_k])); a forward pass then moves each
+/// Δγ_k = Δγ_k-1 + h du_k-1 to the nearest such value and re-derives du_k-1,
+/// so du changes only where it has to and stays within its bounds. The bands
+/// of force_bounds are jointly feasible, so the result meets every row.
+template <class L>
+void move_onto_force_rows(const Eigen::VectorXd& lb, const Eigen::VectorXd& ub, const Eigen::VectorXd& lbA,
+                          const Eigen::VectorXd& ubA, double h, Eigen::VectorXd& du) {
+  constexpr int N = L::horizon, nu = L::nu;
+  L::Team::for_each_agent([&](auto I) {
+    constexpr int off = L::template u_offset<I>;
+    for (int r = 0; r < L::template Agent<decltype(I)::value>::nu; ++r) {
+      auto row = [&](int k) { return (k - 1) * nu + off + r; };  // row of Δγ_k, k = 1..N
+      auto col = [&](int j) { return j * nu + off + r; };        // column of du_j
+      std::array<double, N + 1> lo{}, hi{};                       // the sets, by k
+      lo[N] = lbA(row(N));
+      hi[N] = ubA(row(N));
+      for (int k = N - 1; k >= 1; --k) {
+        lo[k] = std::max(lbA(row(k)), lo[k + 1] - h * ub(col(k)));
+        hi[k] = std::min(ubA(row(k)), hi[k + 1] - h * lb(col(k)));
+      }
+      double gamma = 0;  // Δγ_k-1
+      for (int k = 1; k <= N; ++k) {
+        const double reach_lo = gamma + h * lb(col(k - 1)), reach_hi = gamma + h * ub(col(k - 1));
+        const double want = gamma + h * du(col(k - 1));
+        const double lower = std::max(reach_lo, lo[k]), upper = std::min(reach_hi, hi[k]);
+        // Empty only for bands that are not jointly feasible: then the reachable end nearest them.
+        const double next = lower <= upper ? std::min(std::max(want, lower), upper) : lo[k] > reach_hi ? reach_hi : reach_lo;
+        du(col(k - 1)) = (next - gamma) / h;
+        gamma = next;
+      }
+    }
+  });
 }
 
 }  // namespace cotrack::tracking

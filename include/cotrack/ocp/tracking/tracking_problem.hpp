@@ -214,10 +214,17 @@ class TrackingProblem {
     distance_.drop(lbA_);
     return true;
   }
-  /// Takes Δu from a QP solution, clipped to the simple bounds.
+  /// Takes Δu from a QP solution, clipped to the simple bounds and, if it
+  /// misses a force row by more than NmpcSettings::plan_force_tolerance (a
+  /// capped QP's iterate, or a badly rounded one), moved onto the force rows
+  /// (move_onto_force_rows). The distance slack is the solution's, or, for a
+  /// moved step, the least slack its distance rows need.
   void take_step(const Eigen::VectorXd& solution) {
     du_ = solution.head(num_variables).cwiseMax(lb_.head(num_variables)).cwiseMin(ub_.head(num_variables));
-    if (qp_variables_ > num_variables) relaxations_.distance_violation = std::max(0.0, solution(num_variables));
+    force_rows_missed_ = !force_rows_hold<L>(A_, du_, lbA_, ubA_, settings_.plan_force_tolerance);
+    if (force_rows_missed_) move_onto_force_rows<L>(lb_, ub_, lbA_, ubA_, h_, du_);
+    if (qp_variables_ > num_variables)
+      relaxations_.distance_violation = force_rows_missed_ ? distance_slack() : std::max(0.0, solution(num_variables));
   }
   /// The last QP step Δu (node-major, then agents).
   const Eigen::VectorXd& last_step() const { return du_; }
@@ -272,9 +279,9 @@ class TrackingProblem {
     return ok && resimulate_covariance(team_, covariance_, target_, h_, m.p0, w);
   }
 
-  /// True if the applied step meets every rotor-force row to
-  /// NmpcSettings::plan_force_tolerance.
-  bool step_accurate() const { return force_rows_hold<L>(A_, du_, lbA_, ubA_, settings_.plan_force_tolerance); }
+  /// True if the QP's step met every rotor-force row to
+  /// NmpcSettings::plan_force_tolerance (before take_step moved it onto them).
+  bool step_accurate() const { return !force_rows_missed_; }
 
   /// Cost of the plan at the last linearisation.
   const NmpcCost& cost() const { return cost_; }
@@ -359,6 +366,14 @@ class TrackingProblem {
     return c;
   }
 
+  /// The least s ≥ 0 with which the step du_ meets every distance row [m].
+  double distance_slack() const {
+    double s = 0;
+    for (int r = L::num_force_rows; r < A_.rows(); ++r)
+      if (std::isfinite(lbA_(r))) s = std::max(s, lbA_(r) - A_.row(r).head(num_variables).dot(du_));
+    return s;
+  }
+
   /// The gradient and the simple and force-row bounds (see set_qp_vectors).
   /// Returns whether a force row was relaxed.
   bool build_gradient_and_bounds(const Measurement& m) {
@@ -424,6 +439,7 @@ class TrackingProblem {
   NmpcCost cost_{};
   Relaxations relaxations_{};
   bool force_rows_built_ = false;
+  bool force_rows_missed_ = false;  // the last QP step missed a force row (take_step moved it)
 };
 
 }  // namespace cotrack::tracking
