@@ -42,4 +42,22 @@ constexpr int qp_size_sum(int a, int b) {
   return (a == Eigen::Dynamic || b == Eigen::Dynamic) ? Eigen::Dynamic : a + b;
 }
 
+/// The storage types of the dense QP solver's parts for NV variables and NC
+/// general rows (either may be Eigen::Dynamic); "total" vectors have one entry
+/// per constraint, the NV simple bounds first, then the NC rows.
+template <int NV, int NC>
+struct QpSolverTypes {
+  static constexpr int NT = qp_size_sum(NV, NC);
+  using MatNN = QpMatrix<NV, NV>;
+  using MatMN = QpRowMajorMatrix<NC, NV>;  // rows contiguous: dot products with a_k
+  using MatNT = QpMatrix<NV, NT>;
+  using IndexMatMN = QpRowMajorIndexMatrix<NC, NV>;
+  using Vector = Eigen::Matrix<double, NV, 1>;
+  using RowVector = Eigen::Matrix<double, qp_vector_size(NC), 1>;
+  using RowInts = Eigen::Matrix<int, qp_vector_size(NC), 1>;
+  using TotalVector = Eigen::Matrix<double, NT, 1>;
+  using TotalInts = Eigen::Matrix<int, NT, 1>;
+  using IndexVector = Eigen::Matrix<int, NV, 1>;
+};
+
 }  // namespace cotrack::detail

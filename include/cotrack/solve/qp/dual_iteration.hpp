@@ -1,0 +1,300 @@
+#pragma once
+// The dual active-set iteration of the dense QP solver (Goldfarb & Idnani 1983
+// in the form of DAQP, Arnström, Bemporad & Axehill 2022): the ratio test that
+// decides which member leaves W, the pricing that decides which violated
+// constraint joins, the degenerate (linearly dependent) additions, and the
+// residuals of the result.
+//
+// One step: solve G λ* = -e_W; if an inequality's λ* < 0, move λ towards λ*
+// until the first one reaches zero and drop it; otherwise x = x₀ - Σ side_k λ_k
+// y_k and the most violated constraint, measured as distance in the u-space
+// ((c_kᵀx - b_k)/‖L⁻¹c_k‖), joins W. A constraint whose normal lies in the span
+// of W is added after the multipliers are moved along the null direction until
+// one member leaves; if none can leave, the problem is infeasible, provided
+// the Farkas certificate this yields checks out in the original data
+// (qp/infeasibility_certificate.hpp). If it does not, the dependence was
+// numerical only (nearly parallel rows met where the dual iterates' x is far
+// from the solution, or an ill-conditioned Gram factor): the exit is then a
+// NumericalFailure flagged `uncertified_`, never an Infeasible. (Setting such
+// a constraint aside and going on was tried: it solved one more of the 240
+// generated problems of tests/qp_hard_classes_test.cpp and hit the iteration
+// cap on 38 more.)
+
+#include "cotrack/solve/detail/qp_kernels.hpp"
+#include "cotrack/solve/detail/qp_storage.hpp"
+#include "cotrack/solve/qp/qp_info.hpp"
+#include "cotrack/solve/qp/infeasibility_certificate.hpp"
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace cotrack::detail {
+
+/// Fifth layer of ActiveSetQp: the iteration from a built W to a status, and
+/// the multipliers and KKT residuals of its result.
+template <int NV, int NC>
+class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
+ protected:
+  using Base = QpInfeasibilityCertificate<NV, NC>;
+  using Types = QpSolverTypes<NV, NC>;
+  using Vector = typename Types::Vector;
+  using TotalVector = typename Types::TotalVector;
+  using Base::a_;
+  using Base::cached_;
+  using Base::cand_;
+  using Base::cand_lam_;
+  using Base::cand_side_;
+  using Base::cert_;
+  using Base::certificate_from_dependence;
+  using Base::certificate_from_zero_row;
+  using Base::ensure_inverse;
+  using Base::ensure_normal;
+  using Base::finite_bound;
+  using Base::g_;
+  using Base::h_;
+  using Base::hi_;
+  using Base::is_equality;
+  using Base::lam_;
+  using Base::ldl_;
+  using Base::lo_;
+  using Base::m_;
+  using Base::mnorm_;
+  using Base::n_;
+  using Base::q_;
+  using Base::remove_member;
+  using Base::rend_;
+  using Base::row_values;
+  using Base::rstart_;
+  using Base::settings_;
+  using Base::state_;
+  using Base::thresh_;
+  using Base::try_append;
+  using Base::verify_certificate;
+  using Base::ws_;
+  using Base::x0_;
+  using Base::yw_;
+  using Base::zb_;
+  using Base::zr_;
+
+  QpDualIteration(int n, int m, const QpSettings& settings)
+      : Base(n, m, settings), x_(n), work_(n), lamstar_(n), v_(n + m), viol_(n + m) {
+    x_.setZero();
+    work_.setZero();
+    lamstar_.setZero();
+    v_.setZero();
+    viol_.setZero();
+  }
+
+  QpInfo run() noexcept {
+    const int N = n_ + m_;
+    int iter = 0;
+    uncertified_ = false;
+    this->clear_certificate();
+
+    QpStatus status = QpStatus::MaxIterations;
+    // Anti-cycling safeguard: cycling needs a run of zero-length dual steps
+    // (degenerate removals); after kStallLimit of them in a row, the entering
+    // and leaving constraints are chosen by smallest index (Bland's rule of the
+    // simplex method) until the multipliers move again.
+    constexpr int kStallLimit = 8;
+    int stalled = 0;
+    for (;;) {
+      const bool bland = stalled >= kStallLimit;
+      // 1. multipliers λ* of the equality-constrained problem on W
+      auto ls = lamstar_.head(q_);
+      ldl_.solve_rhs(ls);
+      // 2. an inequality whose multiplier would turn negative blocks the step λ → λ*
+      int block = -1;
+      double alpha = 1.0;
+      for (int j = 0; j < q_; ++j) {
+        if (lamstar_(j) >= -settings_.dual_tolerance || is_equality(ws_(j))) continue;
+        const double a = lam_(j) / (lam_(j) - lamstar_(j));
+        if (a < alpha || (bland && a == alpha && block >= 0 && ws_(j) < ws_(block))) {
+          alpha = a;
+          block = j;
+        }
+      }
+      if (block >= 0) {
+        if (iter >= settings_.max_iterations) break;
+        lam_.head(q_) += alpha * (lamstar_.head(q_) - lam_.head(q_));
+        remove_member(block);
+        ++iter;
+        stalled = alpha > 0.0 ? 0 : stalled + 1;
+        continue;
+      }
+      // full step to λ*
+      bool moved = false;
+      for (int j = 0; j < q_; ++j) {
+        const double l = is_equality(ws_(j)) ? lamstar_(j) : std::max(0.0, lamstar_(j));
+        moved = moved || l != lam_(j);
+        lam_(j) = l;
+      }
+      if (moved) stalled = 0;
+      // 3. primal iterate and the most violated constraint (scaled distance):
+      //    first the violated ones (normals of new ones computed together, so
+      //    that L⁻¹ is formed when many are needed), then their scores
+      primal_from_multipliers();
+      int violated = 0, missing = 0;
+      // excess over the threshold, vectorised; NaN exactly where v is NaN
+      viol_.array() = (v_.array() - hi_.array()).max(lo_.array() - v_.array()) - thresh_.array();
+      for (int k = 0; k < N; ++k) {
+        const double excess = viol_(k);
+        if (!(excess > 0.0)) {
+          if (std::isnan(excess) && state_(k) == 0) return finish(QpStatus::NumericalFailure, iter);
+          continue;
+        }
+        if (state_(k) != 0) continue;
+        const double up = v_(k) - hi_(k), lo = lo_(k) - v_(k);
+        cand_(violated) = k;
+        cand_side_(violated) = up >= lo ? 1 : -1;
+        cand_lam_(violated) = std::max(up, lo);
+        ++violated;
+        missing += 1 - cached_(k);
+      }
+      if (missing > 0) {
+        ensure_inverse(missing);
+        for (int c = 0; c < violated; ++c) ensure_normal(cand_(c));
+      }
+      int add = -1, add_side = 0;
+      double best = 0.0;
+      int zero_row = -1, zero_side = 0;
+      for (int c = 0; c < violated; ++c) {
+        const int k = cand_(c);
+        if (!(mnorm_(k) > 1e-150)) {
+          zero_row = k;
+          zero_side = cand_side_(c);
+          continue;
+        }
+        const double score = cand_lam_(c) / mnorm_(k);
+        if (score > best) {
+          best = score;
+          add = k;
+          add_side = cand_side_(c);
+          if (bland) break;  // candidates are in ascending order
+        }
+      }
+      if (add < 0) {
+        status = QpStatus::Solved;
+        if (zero_row >= 0) {
+          certificate_from_zero_row(zero_row, zero_side);
+          status = certified();
+        }
+        break;
+      }
+      if (iter >= settings_.max_iterations) break;
+      // 4. add it; while it depends on W, move λ along the null direction until a
+      //    member leaves (no member can leave: infeasible)
+      double lam_add = 0.0;
+      bool infeasible = false;
+      while (!try_append(add, add_side, lam_add)) {
+        auto z = lamstar_.head(q_);
+        ldl_.pending_direction(z);
+        int out = -1;
+        double t = std::numeric_limits<double>::infinity();
+        for (int j = 0; j < q_; ++j) {
+          if (z(j) <= 0.0 || is_equality(ws_(j))) continue;
+          const double tj = lam_(j) / z(j);
+          if (tj < t || (bland && tj == t && ws_(j) < ws_(out))) {
+            t = tj;
+            out = j;
+          }
+        }
+        if (out < 0) {
+          certificate_from_dependence(add, add_side, z);
+          infeasible = true;
+          break;
+        }
+        lam_.head(q_) -= t * z;
+        lam_add += t;
+        remove_member(out);
+        ++iter;
+        stalled = t > 0.0 ? 0 : stalled + 1;
+      }
+      if (infeasible) {
+        status = certified();
+        break;
+      }
+      ++iter;
+    }
+    primal_from_multipliers();
+    return finish(status, iter);
+  }
+
+  // Infeasible if the certificate just built checks out, else a flagged
+  // NumericalFailure.
+  QpStatus certified() noexcept {
+    if (verify_certificate()) return QpStatus::Infeasible;
+    uncertified_ = true;
+    return QpStatus::NumericalFailure;
+  }
+
+  // x = x₀ - H⁻¹ Σ_j z_j c_j = x₀ - Σ_j side_j λ̂_j y_j, v = [x; A x].
+  void primal_from_multipliers() noexcept {
+    x_ = x0_;
+    if (q_ > 0) x_.noalias() -= yw_.leftCols(q_) * lam_.head(q_);
+    v_.head(n_) = x_;
+    row_values(x_, v_);
+  }
+
+  // Multipliers in original units and the KKT residuals.
+  QpInfo finish(QpStatus status, int iter) noexcept {
+    QpInfo info;
+    info.status = status;
+    info.iterations = iter;
+    zb_.setZero();
+    zr_.setZero();
+    for (int j = 0; j < q_; ++j) {
+      const int k = ws_(j);
+      const double z = state_(k) * lam_(j) / mnorm_(k);
+      if (k < n_) {
+        zb_(k) = z;
+        ++info.active_bounds;
+      } else {
+        zr_(k - n_) = z;
+        ++info.active_rows;
+      }
+    }
+    work_.noalias() = h_.template selfadjointView<Eigen::Lower>() * x_;
+    info.objective = 0.5 * x_.dot(work_) + g_.dot(x_);
+    work_ += g_ + zb_;
+    // Aᵀ z_A over the working set's rows only (every other z_A is zero), each over
+    // its non-zero profile, instead of a pass over all of A.
+    for (int j = 0; j < q_; ++j) {
+      const int r = ws_(j) - n_;
+      if (r < 0) continue;
+      const int s = rstart_(r);
+      axpy1(work_.data() + s, a_.row(r).data() + s, zr_(r), rend_(r) - s);
+    }
+    info.stationarity_residual = work_.cwiseAbs().maxCoeff();
+    double primal = 0.0, dual = 0.0, comp = 0.0;
+    for (int k = 0; k < n_ + m_; ++k) {
+      const double v = v_(k), lo = lo_(k), hi = hi_(k);
+      primal = std::max(primal, std::max(v - hi, lo - v));
+      const double z = k < n_ ? zb_(k) : zr_(k - n_);
+      if (z > 0.0) {
+        if (!finite_bound(hi)) dual = std::max(dual, z);
+        else comp = std::max(comp, z * std::abs(hi - v));
+      } else if (z < 0.0) {
+        if (!finite_bound(lo)) dual = std::max(dual, -z);
+        else comp = std::max(comp, -z * std::abs(v - lo));
+      }
+    }
+    info.primal_residual = primal;
+    info.dual_residual = dual;
+    info.complementarity_residual = comp;
+    if (status == QpStatus::Solved && !(x_.allFinite() && std::isfinite(info.objective)))
+      info.status = QpStatus::NumericalFailure;
+    return info;
+  }
+
+  Vector x_, work_;     // primal iterate; residual scratch
+  Vector lamstar_;      // λ* of the equality-constrained problem on W; null directions
+  TotalVector v_;       // [x; A x]
+  TotalVector viol_;    // pricing scratch: excess of each constraint over its threshold
+  bool uncertified_ = false;  // the last run() found an infeasibility it could not certify
+};
+
+}  // namespace cotrack::detail
