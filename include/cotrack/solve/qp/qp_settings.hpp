@@ -29,10 +29,13 @@ struct QpSettings {
   /// residual ε ‖x_{k+1} - x_k‖∞ is at most proximal_tolerance · max(1, ‖g‖∞,
   /// ‖H x‖∞), so the result solves the QP with H itself. 0 disables this: a
   /// singular H then gives NumericalFailure and a nearly singular one is
-  /// factored as it is. Default 1e-6: ε must keep the subproblem's
-  /// unconstrained minimiser, about ‖g‖/ε away, within reach of double
-  /// precision; a larger ε needs more proximal iterations.
-  double hessian_regularization = 1e-6;
+  /// factored as it is. Default 1e-7: a larger ε conditions the factorisation
+  /// better but needs more proximal iterations (on the generated problems of
+  /// tests/qp_hard_classes_test.cpp, 1e-6 solved 114 of 180 feasible ones and
+  /// hit the proximal cap on 21, 1e-7 120 and 12); the rounding noise of the
+  /// subproblems' far-away unconstrained minimiser (‖g‖/ε) is allowed for in
+  /// the pricing thresholds.
+  double hessian_regularization = 1e-7;
   /// Squared Cholesky pivot, relative to max(1, max_i H_ii), below which H
   /// counts as nearly singular (see hessian_regularization). The condensed NMPC
   /// QPs have 1e-4 and more; an LP with a tiny diagonal regularisation has its
