@@ -22,6 +22,16 @@
 #include "alloc_counter.hpp"
 #include "check.hpp"
 
+// Every layer of the solver, so that members no test calls still compile.
+template class cotrack::detail::QpConstraintRows<Eigen::Dynamic, Eigen::Dynamic>;
+template class cotrack::detail::QpTransformedNormals<Eigen::Dynamic, Eigen::Dynamic>;
+template class cotrack::detail::QpWorkingSet<Eigen::Dynamic, Eigen::Dynamic>;
+template class cotrack::detail::QpWarmStart<Eigen::Dynamic, Eigen::Dynamic>;
+template class cotrack::detail::QpInfeasibilityCertificate<Eigen::Dynamic, Eigen::Dynamic>;
+template class cotrack::detail::QpDualIteration<Eigen::Dynamic, Eigen::Dynamic>;
+template class cotrack::detail::QpDualIteration<6, 4>;
+template class cotrack::ActiveSetQp<6, 4>;
+
 using cotrack::ActiveSetQp;
 using cotrack::QpInfo;
 using cotrack::QpProblem;
