@@ -94,6 +94,7 @@ int main(int argc, char** argv) {
     for (const std::string& c : sim::vector_columns(a + "_rate", 4, "0123")) cols.push_back(c);
     for (const char* c : {"_gamma_min", "_gamma_max", "_rate_min", "_rate_max"}) cols.push_back(a + c);
   }
+  const ViewerColumns viewer(cols, e);  // what the replay page needs beyond these (docs/viewer.md)
   sim::CsvWriter csv;
   if (!csv.open(opt.path(file), cols)) {
     std::fprintf(stderr, "cannot write to %s\n", opt.out.c_str());
@@ -119,6 +120,7 @@ int main(int argc, char** argv) {
         was_in_view[static_cast<std::size_t>(i)] = a.in_view;
       }
     }
+    viewer.add(csv, r);
     csv.end_row();
     if (r.time >= perception_start) {
       err2 += (r.estimate_position - r.target_position).squaredNorm();

@@ -49,3 +49,56 @@ if(COTRACK_INSTALL)
       -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer/run.cmake)
   set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 endif()
+
+# The README, checked (tests/readme/): readme_snippet extracts the ```cpp block
+# under "Using it" (the one after the marker comment) at build time, compiles it
+# as written with our warnings, and runs it; it links the quadrotor-hexarotor
+# NMPC that instances/ compiles anyway, whose extern declaration is included
+# from the command line, so the test does not instantiate the solver again.
+# docs_links checks that every link and every file path in the Markdown files
+# names a file of the repository.
+set(readme_snippet_source ${CMAKE_CURRENT_BINARY_DIR}/readme/readme_snippet.cpp)
+add_custom_command(OUTPUT ${readme_snippet_source}
+  COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md -DOUTPUT=${readme_snippet_source}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/readme/extract_snippet.cmake
+  DEPENDS ${PROJECT_SOURCE_DIR}/README.md ${CMAKE_CURRENT_SOURCE_DIR}/readme/extract_snippet.cmake
+  COMMENT "Extracting the README's snippet")
+cotrack_add_executable(readme_snippet ${readme_snippet_source})
+target_link_libraries(readme_snippet PRIVATE cotrack_instance_quad_hex_cv)
+target_compile_options(readme_snippet PRIVATE -include shared_instances.hpp)
+add_test(NAME readme_snippet
+  COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${CMAKE_BINARY_DIR} -DPROGRAM=$<TARGET_FILE:readme_snippet>
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/readme/run_snippet.cmake)
+set_tests_properties(readme_snippet PROPERTIES TIMEOUT 600)
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME docs_links
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme/check_links.py ${PROJECT_SOURCE_DIR})
+else()
+  message(STATUS "cotrack: skipping docs_links (needs Python 3)")
+endif()
+
+# The 3D replay page (viewer/, docs/viewer.md) in headless Chromium, on CSVs of
+# real example runs (data/viewer/README.md). Exit 77 and a SKIP line without
+# node, Chromium or viewer/node_modules (scripts/install-viewer-deps.sh installs
+# them). Not in the sanitizer build: it runs no C++ code.
+if(NOT COTRACK_SANITIZE)
+  set(viewer_data ${CMAKE_CURRENT_SOURCE_DIR}/data/viewer)
+  add_test(NAME viewer_replay
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh viewer_test.mjs ${CMAKE_SOURCE_DIR}/viewer
+      ${viewer_data}/optimal_config_dual_fov35_short.csv::fov=35 ${viewer_data}/track_moving_2_short.csv
+      ${viewer_data}/one_vs_two_short.csv)
+  set_tests_properties(viewer_replay PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # The page's ellipsoid and CSV logic in node alone (no browser needed).
+  add_test(NAME viewer_page_logic
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh page_logic_test.mjs ${CMAKE_SOURCE_DIR}/viewer)
+  set_tests_properties(viewer_page_logic PROPERTIES LABELS viewer SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()
+# The examples' writer of those columns (examples/common/experiment.hpp).
+if(COTRACK_BUILD_EXAMPLES)
+  cotrack_add_executable(viewer_columns_test viewer/viewer_columns_test.cpp)
+  target_include_directories(viewer_columns_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(viewer_columns_test PRIVATE cotrack_examples_common)
+  add_test(NAME viewer_columns COMMAND viewer_columns_test)
+  set_tests_properties(viewer_columns PROPERTIES LABELS viewer TIMEOUT 300)
+endif()
