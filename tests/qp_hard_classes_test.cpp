@@ -35,8 +35,10 @@ template class cotrack::ActiveSetQp<6, 4>;
 using cotrack::ActiveSetQp;
 using cotrack::QpInfo;
 using cotrack::QpProblem;
+using cotrack::QpSettings;
 using cotrack::QpStatus;
 using Eigen::MatrixXd;
+using Eigen::RowVectorXd;
 using Eigen::VectorXd;
 
 namespace {
@@ -357,10 +359,11 @@ struct Tally {
 // the oracle's 1e-6 is compared with `min_solved`, and how many Solved results
 // miss it with `max_inaccurate`: the counts measured when these classes were
 // written (the others end in NumericalFailure or MaxIterations, reported,
-// never a claim). The one known inaccurate result (scaled, seed 3019: primal
-// 5.9e-5 relative) comes from the proximal subproblems' rounding allowance in
-// the pricing (their unconstrained minimiser is ‖g‖/ε ≈ 1e11 away there); no
-// Solved result may miss 1e-4.
+// never a claim). The two known inaccurate results (scaled, seed 3019: primal
+// 6.4e-5 relative; parallel_rows, seed 2052: primal 1.5e-6, a NumericalFailure
+// before the near-singularity test went per column) come from the proximal
+// subproblems' rounding allowance in the pricing (their unconstrained
+// minimiser is ‖g‖/ε ≈ 1e11 away there); no Solved result may miss 1e-4.
 void run_class(const char* name, Generated (*make)(unsigned), unsigned first, int count, int min_solved,
                int max_inaccurate, Tally& total) {
   Tally t;
@@ -455,6 +458,83 @@ void test_simple_certificates() {
   CHECK(certificate_proves_infeasible(p, s.infeasibility_certificate()));
 }
 
+// Entry by entry: |(H x + g + zb + Aᵀzr)_i| against the largest term of its own
+// row of the stationarity condition (and 1). The oracle above divides by the
+// largest term of any row, which one large |g_i| (the NMPC's slack weight) lets
+// hide every other row's residual.
+double stationarity_per_entry(const QpProblem& p, const VectorXd& x, const VectorXd& zb, const VectorXd& zr) {
+  const MatrixXd Hs = p.H.selfadjointView<Eigen::Lower>();
+  const VectorXd hx = Hs * x, atz = p.A.transpose() * zr;
+  double worst = 0.0;
+  for (int i = 0; i < p.num_variables(); ++i) {
+    const double scale = std::max({1.0, std::abs(hx(i)), std::abs(p.g(i)), std::abs(zb(i)), std::abs(atz(i))});
+    worst = std::max(worst, std::abs(hx(i) + p.g(i) + zb(i) + atz(i)) / scale);
+  }
+  return worst;
+}
+
+std::string data_dir() {
+  const std::string file = __FILE__;
+  const auto slash = file.find_last_of('/');
+  return (slash == std::string::npos ? std::string(".") : file.substr(0, slash)) + "/data/qp/";
+}
+
+// The condensed QP of the one-quadrotor NMPC with hard distance rows
+// (tests/data/qp/nmpc_distance_slack.qp, nmpc_robustness_test's first step):
+// positive definite with squared Cholesky pivots down to 2.9e-6 among the Δu,
+// and the distance slack's weight H_ss = g_s = 1e4 on a variable of its own.
+// Against max_i H_ii that pivot looked nearly singular: the solver took the
+// proximal path with ε = 1e-3 and hit its cap (or stopped early on a
+// residual measured against ‖g‖∞ = 1e4, 0.4 % off the optimum). Factored as
+// it is, it solves in one change; forced onto the proximal path it must
+// still reach the optimum or say MaxIterations. With the slack capped at 0
+// and a distance row out of reach it is infeasible and must say so.
+void test_isolated_large_weight() {
+  QpProblem p;
+  CHECK(cotrack::read_qp_file(data_dir() + "nmpc_distance_slack.qp", p).ok());
+  if (p.num_variables() != 81) return;
+  const double optimum = -2.286759495043e-01;  // also the solver before the layers' split
+  const int n = p.num_variables(), m = p.num_constraints();
+  ActiveSetQp<> s(n, m);
+  QpInfo info = s.solve(p.H, p.g, p.A, p.lb, p.ub, p.lbA, p.ubA);
+  CHECK(info.status == QpStatus::Solved);
+  CHECK(!s.hessian_was_regularized());
+  CHECK(stationarity_per_entry(p, s.solution(), s.bound_multipliers(), s.row_multipliers()) <= 1e-12);
+  CHECK(kkt_residuals(p, s.solution(), s.bound_multipliers(), s.row_multipliers()).worst() <= 1e-12);
+  CHECK(std::abs(info.objective - optimum) <= 1e-10 * std::abs(optimum));
+  // the NMPC's path: matrices in the preparation, vectors in the feedback
+  CHECK(s.set_matrices(p.H, p.A) == QpStatus::Solved);
+  info = s.resolve_same_matrices(p.g, p.lb, p.ub, p.lbA, p.ubA);
+  CHECK(info.status == QpStatus::Solved);
+  CHECK(!s.hessian_was_regularized());
+  CHECK(std::abs(info.objective - optimum) <= 1e-10 * std::abs(optimum));
+
+  QpSettings proximal;
+  proximal.proximal_pivot_ratio = 0.99;  // every column counts as nearly singular
+  proximal.max_proximal_iterations = 20000;  // ε = 1e-7 · 1e4 against λ_min(H) = 1e-6: slow
+  ActiveSetQp<> t(n, m, proximal);
+  info = t.solve(p.H, p.g, p.A, p.lb, p.ub, p.lbA, p.ubA);
+  CHECK(t.hessian_was_regularized());
+  CHECK(info.status == QpStatus::Solved || info.status == QpStatus::MaxIterations);
+  if (info.status == QpStatus::Solved) {
+    CHECK(stationarity_per_entry(p, t.solution(), t.bound_multipliers(), t.row_multipliers()) <= 1e-7);
+    CHECK(std::abs(info.objective - optimum) <= 1e-6 * std::abs(optimum));
+  }
+  std::printf("nmpc_distance_slack: proximal path forced: %s after %d iterations, objective %.12e\n",
+              to_string(info.status), info.iterations, info.objective);
+
+  QpProblem out_of_reach = p;
+  out_of_reach.ub(n - 1) = 0.0;  // no slack
+  const RowVectorXd row = p.A.row(m - 1).head(n - 1);
+  double most = 0.0;  // the row's largest value over the box of Δu
+  for (int i = 0; i < n - 1; ++i) most += std::max(row(i) * p.lb(i), row(i) * p.ub(i));
+  out_of_reach.lbA(m - 1) = most + 1.0;
+  info = s.solve(out_of_reach.H, out_of_reach.g, out_of_reach.A, out_of_reach.lb, out_of_reach.ub,
+                 out_of_reach.lbA, out_of_reach.ubA);
+  CHECK(info.status == QpStatus::Infeasible);
+  CHECK(certificate_proves_infeasible(out_of_reach, s.infeasibility_certificate()));
+}
+
 // The new paths allocate nothing: a singular LP-like solve (proximal
 // iterations) and an infeasible one (certificate check).
 void test_no_allocation() {
@@ -481,10 +561,11 @@ int main() {
   test_oracles_can_fail();
   test_simple_certificates();
   test_no_allocation();
+  test_isolated_large_weight();
   Tally total;
   run_class("lp_like", lp_like, 1000, 60, 53, 0, total);
-  run_class("parallel_rows", parallel_rows, 2000, 60, 25, 0, total);
-  run_class("scaled", scaled, 3000, 60, 42, 1, total);
+  run_class("parallel_rows", parallel_rows, 2000, 60, 25, 1, total);
+  run_class("scaled", scaled, 3000, 60, 44, 1, total);
   run_class("infeasible", infeasible, 4000, 60, 0, 0, total);
   std::printf("all classes    %3d problems: %3d solved to KKT %.0e, %2d solved less accurately, %3d infeasible "
               "certified, %2d capped, %2d numerical failures, %d feasible reported infeasible\n",

@@ -79,6 +79,7 @@
 #include <Eigen/Core>
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace cotrack {
@@ -364,15 +365,25 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
       total += info.iterations;
       info.iterations = total;
       if (info.status != QpStatus::Solved) return info;
-      // stationarity residual of the original QP: ε ‖x_{k+1} - x_k‖∞; the
-      // iterate may also stop moving altogether (an LP's vertex)
-      const double step = (x_ - prev_).cwiseAbs().maxCoeff();
-      this->work_.noalias() = h_.template selfadjointView<Eigen::Lower>() * x_;
-      const double size = std::max({1.0, g_.cwiseAbs().maxCoeff(), this->work_.cwiseAbs().maxCoeff()});
-      if (step == 0.0 || eps_ * step <= settings_.proximal_tolerance * size) return info;
+      // stationarity residual of the original QP, ε (x_k - x_{k+1}), entry by
+      // entry against its own scale (a single large |g_i| must not hide the
+      // others' residuals); the iterate may also stop moving (an LP's vertex)
+      if (proximal_converged()) return info;
     }
     info.status = QpStatus::MaxIterations;
     return info;
+  }
+
+  // ε |x_{k+1,i} - x_{k,i}| ≤ proximal_tolerance · max(1, |g_i|, |(H x_{k+1})_i|)
+  // for every i.
+  bool proximal_converged() noexcept {
+    this->work_.noalias() = h_.template selfadjointView<Eigen::Lower>() * x_;
+    const double tol = settings_.proximal_tolerance;
+    for (int i = 0; i < n_; ++i) {
+      const double scale = std::max({1.0, std::abs(g_(i)), std::abs(this->work_(i))});
+      if (eps_ * std::abs(x_(i) - prev_(i)) > tol * scale) return false;
+    }
+    return true;
   }
 
   // The proximal subproblem's pricing thresholds, raised by the rounding

@@ -16,6 +16,7 @@
 #include <Eigen/Core>
 
 #include <algorithm>
+#include <cmath>
 
 namespace cotrack::detail {
 
@@ -88,8 +89,8 @@ class QpTransformedNormals : public QpConstraintRows<NV, NC> {
       if (cholesky_in_place(l_, settings_.pivot_tolerance * dmax) >= 0) {
         if (reg <= 0.0) return false;
         shift = true;
-      } else if (reg > 0.0 && l_.diagonal().cwiseAbs2().minCoeff() < settings_.proximal_pivot_ratio * dmax) {
-        shift = true;  // nearly singular: x₀ = -H⁻¹g would be beyond double precision's reach
+      } else if (reg > 0.0 && nearly_singular()) {
+        shift = true;  // x₀ = -H⁻¹g would be beyond double precision's reach
       }
     }
     if (shift) {
@@ -105,6 +106,20 @@ class QpTransformedNormals : public QpConstraintRows<NV, NC> {
     linv_valid_ = false;
     lazy_normals_ = 0;
     return true;
+  }
+
+  // Some squared pivot of L below proximal_pivot_ratio · max(1, H_ii) of its
+  // own column: that column of H is nearly dependent on the ones before it, or
+  // tiny on the unit scale. Per column, not against max_i H_ii: a variable of
+  // its own with a large weight (the NMPC's slack, H_ii = 1e4) must not make
+  // the other columns count as singular (a diagonal scaling of the variables
+  // leaves the dual method unchanged).
+  bool nearly_singular() const noexcept {
+    for (int i = 0; i < n_; ++i) {
+      const double pivot = l_(i, i);
+      if (pivot * pivot < settings_.proximal_pivot_ratio * std::max(1.0, std::abs(h_(i, i)))) return true;
+    }
+    return false;
   }
 
   // x₀ = -(L Lᵀ)⁻¹ gq and v₀ = [x₀; A x₀]; false if not finite.
