@@ -58,7 +58,7 @@
 //   solution) is factored with a diagonal shift ε and the shift's bias removed
 //   by proximal-point iterations (warm re-solves with g - ε x_k), as DAQP does;
 //   see QpSettings::hessian_regularization. The NMPC's positive definite QPs
-//   (squared pivots ≥ 1e-4 of the largest diagonal entry) never take this path.
+//   (squared pivots ≥ 2.9e-6 of max(1, H_ii), per column) never take this path.
 //
 // Invariants between steps: λ ≥ 0 on the inequalities of W, the members'
 // normals are linearly independent (Gram pivots > singular_tolerance), and the

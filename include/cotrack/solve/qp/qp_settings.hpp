@@ -22,12 +22,13 @@ struct QpSettings {
   /// would drop below -dual_tolerance. Default 1e-12.
   double dual_tolerance = 1e-12;
   /// When H is singular or nearly so (a squared Cholesky pivot below
-  /// proximal_pivot_ratio · max(1, max_i H_ii)), the solver factors H + ε I with
-  /// ε = hessian_regularization · max(1, max_i H_ii) instead and removes the
-  /// bias by proximal-point iterations: it re-solves (warm, same factorisation)
-  /// with the linear term g - ε x_k until the original QP's stationarity
-  /// residual ε ‖x_{k+1} - x_k‖∞ is at most proximal_tolerance · max(1, ‖g‖∞,
-  /// ‖H x‖∞), so the result solves the QP with H itself. 0 disables this: a
+  /// proximal_pivot_ratio · max(1, H_ii) of its own column), the solver factors
+  /// H + ε I with ε = hessian_regularization · max(1, max_i H_ii) instead and
+  /// removes the bias by proximal-point iterations: it re-solves (warm, same
+  /// factorisation) with the linear term g - ε x_k until every entry of the
+  /// original QP's stationarity residual, ε |x_{k+1,i} - x_{k,i}|, is at most
+  /// proximal_tolerance · max(1, |g_i|, |(H x)_i|), so the result solves the QP
+  /// with H itself. 0 disables this: a
   /// singular H then gives NumericalFailure and a nearly singular one is
   /// factored as it is. Default 1e-7: a larger ε conditions the factorisation
   /// better but needs more proximal iterations (on the generated problems of
@@ -36,10 +37,12 @@ struct QpSettings {
   /// subproblems' far-away unconstrained minimiser (‖g‖/ε) is allowed for in
   /// the pricing thresholds.
   double hessian_regularization = 1e-7;
-  /// Squared Cholesky pivot, relative to max(1, max_i H_ii), below which H
-  /// counts as nearly singular (see hessian_regularization). The condensed NMPC
-  /// QPs have 1e-4 and more; an LP with a tiny diagonal regularisation has its
-  /// size. Default 1e-8.
+  /// Squared Cholesky pivot, relative to max(1, H_ii) of its column, below
+  /// which H counts as nearly singular (see hessian_regularization). Per
+  /// column, so that one large weight on a variable of its own (the NMPC's
+  /// distance slack, 1e4) does not count the others as singular. The condensed
+  /// NMPC QPs have 2.9e-6 and more; an LP with a tiny diagonal regularisation
+  /// has its size. Default 1e-8.
   double proximal_pivot_ratio = 1e-8;
   /// Relative stationarity residual at which the proximal-point iterations
   /// stop (see hessian_regularization). Default 1e-9.
