@@ -484,8 +484,9 @@ std::string data_dir() {
 // positive definite with squared Cholesky pivots down to 2.9e-6 among the Δu,
 // and the distance slack's weight H_ss = g_s = 1e4 on a variable of its own.
 // Against max_i H_ii that pivot looked nearly singular: the solver took the
-// proximal path with ε = 1e-3 and hit its cap (or stopped early on a
-// residual measured against ‖g‖∞ = 1e4, 0.4 % off the optimum). Factored as
+// proximal path with ε = 1e-3 and hit its cap, 0.4 % off the optimum (the
+// later steps' QPs stopped early, up to 4 % off, on a residual measured
+// against ‖g‖∞ = 1e4). Factored as
 // it is, it solves in one change; forced onto the proximal path it must
 // still reach the optimum or say MaxIterations. With the slack capped at 0
 // and a distance row out of reach it is infeasible and must say so.
