@@ -2,8 +2,10 @@
 // (eigen-structure, closed-form inverse, distance law, thesis table 6.2
 // calibration), the smooth visibility (≈1 on the axis, ½ on the FOV cone, ≈0
 // beyond, monotone), the hard in-view test, fusion of orthogonal versus parallel
-// rays, exact derivatives against central differences, and degenerate input
-// (camera at the target, NaN pose, zero quaternion) that never yields NaN.
+// rays, the planning visibility's out-of-view tail (a gradient towards a target
+// far outside the view, none inside it), exact derivatives against central
+// differences, and degenerate input (camera at the target, NaN pose, zero
+// quaternion) that never yields NaN.
 #include <cotrack/math/dual.hpp>
 #include <cotrack/math/quaternion.hpp>
 #include <cotrack/model/camera.hpp>
@@ -30,6 +32,7 @@ using D10 = Dual<double, 10>;
 template Mat3<double> Camera::information<double>(const V3&, const V4&, const V3&, CameraGeometry*) const;
 template Mat3<D10> Camera::information<D10>(const Vec3<D10>&, const Vec4<D10>&, const Vec3<D10>&,
                                             CameraGeometry*) const;
+template D10 Camera::planning_visibility<D10>(const Vec3<D10>&, const Vec4<D10>&, const Vec3<D10>&) const;
 template D10 Camera::visibility<D10>(const Vec3<D10>&, const Vec4<D10>&, const Vec3<D10>&) const;
 template Mat3<D10> Camera::covariance<D10>(const Vec3<D10>&, const Vec3<D10>&) const;
 template Mat3<D10> Camera::inverse_covariance<D10>(const Vec3<D10>&, const Vec3<D10>&) const;
@@ -131,6 +134,57 @@ int main() {
     CHECK(monotone);
     CHECK(bounded);
     CHECK(consistent);
+  }
+
+  // Planning visibility v_plan = v + ε (1 - v)(1 + cos θ)/2: at least v, at most
+  // 1, decreasing over 0-180°, within 1e-5 of v up to 30° off the axis (the
+  // tail is off where v ≈ 1), ε/2 at 90°; ε = 0 gives v. The information is v_plan R⁻¹.
+  {
+    const V3 p(0.3, -0.2, 1.5);
+    const double eps = cam.out_of_view_tail;
+    CHECK(eps > 0);
+    double previous = 1.0;
+    bool monotone = true, bounded = true, inside_equal = true;
+    for (int deg = 0; deg <= 180; ++deg) {
+      const V3 t = target_at_angle(p, deg * kDeg, 0.5 + deg * 0.01);
+      const double v = cam.visibility<double>(p, level, t), vp = cam.planning_visibility<double>(p, level, t);
+      monotone = monotone && vp <= previous;
+      bounded = bounded && vp >= v && vp <= 1;
+      if (deg <= 30) inside_equal = inside_equal && std::abs(vp - v) < 1e-5;
+      previous = vp;
+    }
+    CHECK(monotone);
+    CHECK(bounded);
+    CHECK(inside_equal);
+    CHECK_NEAR(cam.planning_visibility<double>(p, level, target_at_angle(p, 90 * kDeg)), eps / 2, 1e-9);
+    const V3 behind = target_at_angle(p, 150 * kDeg);
+    CHECK_MATRIX_NEAR(cam.information<double>(p, level, behind),
+                      cam.planning_visibility<double>(p, level, behind) * cam.inverse_covariance<double>(p, behind),
+                      1e-9);
+    Camera no_tail;
+    no_tail.out_of_view_tail = 0;
+    CHECK(no_tail.planning_visibility<double>(p, level, behind) == no_tail.visibility<double>(p, level, behind));
+  }
+
+  // The tail's purpose: with the target 120° off the axis, turning the camera
+  // towards it (a rotation about body y) raises the information. With the tail
+  // d tr(Λ)/dφ is above 0.5 % of its value near the cone (1 % by hand); without it,
+  // it is 1e-10 of that (the logistic's e^{-κ Δcos}).
+  {
+    const V3 p(0, 0, 2);
+    const V3 target = p + V3(std::sin(120 * kDeg), 0, -std::cos(120 * kDeg)) * 2.0;  // 120° from -z, towards +x
+    auto trace_rate = [&](const Camera& c, double turned) {
+      // Rotating about body y by -φ turns a level downward camera's axis towards +x.
+      const double h = 1e-5;
+      const V4 a = quat_exp<double>(V3(0, -(turned + h), 0)), b = quat_exp<double>(V3(0, -(turned - h), 0));
+      return (c.information<double>(p, a, target).trace() - c.information<double>(p, b, target).trace()) / (2 * h);
+    };
+    Camera no_tail = cam;
+    no_tail.out_of_view_tail = 0;
+    const double near_cone = trace_rate(cam, 65 * kDeg);  // the target 55° off the axis
+    CHECK(near_cone > 0);
+    CHECK(trace_rate(cam, 0) > 0.005 * near_cone);
+    CHECK(std::abs(trace_rate(no_tail, 0)) < 1e-10 * near_cone);
   }
 
   // Hard FOV: straight below a level downward camera is in view; behind (above) is not.
@@ -251,6 +305,40 @@ int main() {
                 worst_vis, worst_cov);
   }
 
+  // Closed-form derivatives out of view, where only the tail carries them:
+  // against central differences of information() at targets 70-170° off the axis.
+  {
+    Camera c;
+    c.variance_growth = 3;
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> u(-1, 1);
+    double worst = 0, smallest_gradient = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 20; ++k) {
+      const V3 p(u(rng), u(rng), 2 + 0.2 * u(rng));
+      const V4 q = quat_exp<double>(V3(0.3 * u(rng), 0.3 * u(rng), u(rng)));
+      const double theta = (120 + 50 * u(rng)) * kDeg;
+      const V3 t = c.center<double>(p, q) + quat_to_rotation<double>(q) * V3(std::sin(theta), 0, -std::cos(theta)) * 2.0;
+      Vec<double, 10> z;
+      z << p, q, t;
+      auto info_d = [&](const Vec<double, 10>& zz) {
+        const M3 I = c.information<double>(zz.head<3>(), zz.segment<4>(3), zz.tail<3>()) * c.f_xy;
+        return Vec<double, 9>(Eigen::Map<const Vec<double, 9>>(I.data()));
+      };
+      const InformationDerivatives id = c.information_derivatives(p, q, t);
+      Mat<double, 9, 10> J;
+      for (int j = 0; j < 10; ++j) {
+        const M3 dj = id.d[static_cast<std::size_t>(j)] * c.f_xy;
+        J.col(j) = Eigen::Map<const Vec<double, 9>>(dj.data());
+      }
+      worst = std::max(worst, cotrack_test::max_fd_error(info_d, z, J));
+      smallest_gradient = std::min(smallest_gradient, J.middleCols<4>(3).cwiseAbs().maxCoeff());
+    }
+    CHECK(worst < 1e-6);
+    CHECK(smallest_gradient > 1e-4);  // the attitude gradient is there (≈ 1e-2 here), not vanishing
+    std::printf("camera out-of-view derivatives: worst FD error %.1e, smallest attitude gradient %.1e\n", worst,
+                smallest_gradient);
+  }
+
   // Bad input: reported by check() and the status out-parameter; no NaN escapes.
   {
     const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -324,6 +412,11 @@ int main() {
     c = Camera();
     c.reference_distance = -1;
     CHECK(c.validate() == CameraStatus::invalid_reference_distance);
+    c = Camera();
+    c.out_of_view_tail = 1;
+    CHECK(c.validate() == CameraStatus::invalid_out_of_view_tail);
+    c.out_of_view_tail = -0.1;
+    CHECK(c.validate() == CameraStatus::invalid_out_of_view_tail);
   }
 
   // No heap allocation when the NMPC evaluates information on Duals.

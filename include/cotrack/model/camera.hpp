@@ -22,6 +22,15 @@
 // Defaults (θ_h = 50°, κ = 40): v = 0.999999 on the axis, 0.993 at 40°, 0.93 at
 // 45°, 0.5 at 50°, 0.06 at 55°, 0.003 at 60°, 7e-12 at 90°.
 //
+// The information (what the NMPC plans with) weights R⁻¹ by the planning visibility
+//   v_plan = v + ε (1 - v) (1 + cos θ) / 2,   ε = out_of_view_tail
+// whose tail keeps a gradient towards the target when it is far outside the
+// view, where v and dv/dθ vanish (e^{-κ Δcos}): an agent that lost the target
+// is still predicted to gain information by turning and moving towards it
+// (docs/target_recovery.md). The factor (1 - v) switches the tail off inside
+// the view; out of view it credits at most ε (1 + cos θ_h)/2 of R⁻¹. visibility()
+// and in_view() (the simulator's) have no tail.
+//
 // All functions are generic in the scalar (double or Dual) and branch only on
 // degenerate input (non-finite pose or target, q ≈ 0, d < min_distance), where
 // the information is exactly zero, never NaN; check() names the case.
@@ -65,7 +74,8 @@ enum class CameraStatus {
   invalid_mounting,
   invalid_offset,
   invalid_fov,
-  invalid_min_distance
+  invalid_min_distance,
+  invalid_out_of_view_tail
 };
 
 /// Human-readable name of a CameraStatus.
@@ -79,6 +89,7 @@ inline const char* to_string(CameraStatus s) {
     case CameraStatus::invalid_offset: return "offset must be finite";
     case CameraStatus::invalid_fov: return "need 0 < fov_half_angle < pi and fov_sharpness > 0, finite";
     case CameraStatus::invalid_min_distance: return "min_distance must be finite and > 0";
+    case CameraStatus::invalid_out_of_view_tail: return "out_of_view_tail must be in [0, 1)";
   }
   return "unknown";
 }
@@ -125,6 +136,9 @@ struct Camera {
   double fov_sharpness = 40;
   /// Below this camera-target distance [m] the ray is undefined: information 0.
   double min_distance = 1e-3;
+  /// ε ∈ [0, 1): weight of the planning visibility's out-of-view tail (file
+  /// comment); 0 gives v_plan = v.
+  double out_of_view_tail = 0.05;
 
   /// Checks the settings once, at setup.
   CameraStatus validate() const {
@@ -140,6 +154,8 @@ struct Camera {
         !isfinite(fov_sharpness) || !(fov_sharpness > 0))
       return CameraStatus::invalid_fov;
     if (!isfinite(min_distance) || !(min_distance > 0)) return CameraStatus::invalid_min_distance;
+    if (!isfinite(out_of_view_tail) || !(out_of_view_tail >= 0) || !(out_of_view_tail < 1))
+      return CameraStatus::invalid_out_of_view_tail;
     return CameraStatus::ok;
   }
 
@@ -197,7 +213,17 @@ struct Camera {
     return visibility_of_ray(q, delta, d2);
   }
 
-  /// Information v R⁻¹ [1/m²] that this camera contributes about the target.
+  /// Planning visibility v_plan ∈ [0, 1] (file comment): visibility() plus the
+  /// out-of-view tail; 0 for degenerate input.
+  template <class S>
+  S planning_visibility(const Vec3<S>& p, const Vec4<S>& q, const Vec3<S>& target) const {
+    const Vec3<S> delta = target - center(p, q);
+    const S d2 = delta.squaredNorm();
+    if (classify(p, q, target, delta, d2) != CameraGeometry::ok) return S(0);
+    return planning_visibility_of_ray(q, delta, d2);
+  }
+
+  /// Information v_plan R⁻¹ [1/m²] that this camera is planned to contribute about the target.
   /// Exactly zero (never NaN) for degenerate geometry; `status`, if given,
   /// receives the classification. Smooth otherwise, so Dual derivatives are exact.
   template <class S>
@@ -208,7 +234,7 @@ struct Camera {
     const CameraGeometry g = classify(p, q, target, delta, d2);
     if (status) *status = g;
     if (g != CameraGeometry::ok) return Mat3<S>::Zero();
-    S weight = visibility_of_ray(q, delta, d2);
+    S weight = planning_visibility_of_ray(q, delta, d2);
     if (variance_growth != 0) weight = weight / variance_scale(d2);
     return scaled_inverse(delta, d2, weight);
   }
@@ -233,13 +259,16 @@ struct Camera {
     const Vec3<double> m = mounting.col(2);
     dAxis.middleCols<4>(3) = rotation_jacobian(q, m);
 
-    // Scalars: cos θ = a·Δ / √(|a|² d²); v = ½ (1 + tanh τ), τ = ½ κ (cos θ - cos θ_h);
-    // weight w = v / s(d²); Λ = along Δ Δᵀ + across I with along = w β / d², across = w / f_xy.
+    // Scalars: cos θ = a·Δ / √(|a|² d²); σ = ½ (1 + tanh τ), τ = ½ κ (cos θ - cos θ_h);
+    // v = σ + ε (1 - σ)(1 + cos θ)/2; weight w = v / s(d²); Λ = along Δ Δᵀ + across I with along = w β / d², across = w / f_xy.
     const Vec3<double> a = optical_axis(q);
     const double n2 = a.squaredNorm(), ad = a.dot(delta);
     const double root = std::sqrt(n2 * d2), c = ad / root;
     const double th = std::tanh(0.5 * fov_sharpness * (c - std::cos(fov_half_angle)));
-    const double v = 0.5 * (1 + th), dv_dc = 0.25 * fov_sharpness * (1 - th * th);
+    const double sigma = 0.5 * (1 + th), dsigma_dc = 0.25 * fov_sharpness * (1 - th * th);
+    const double tail = 0.5 * out_of_view_tail * (1 + c);
+    const double v = sigma + (1 - sigma) * tail;
+    const double dv_dc = dsigma_dc * (1 - tail) + 0.5 * out_of_view_tail * (1 - sigma);
     const double s = variance_scale(d2);
     const double ds_dd2 = variance_growth / (reference_distance * reference_distance) / (1 + variance_growth);
     const double w = v / s, beta = 1 / f_z - 1 / f_xy;
@@ -318,6 +347,14 @@ struct Camera {
     // σ(t) = ½ (1 + tanh(t/2)): saturates without overflow, unlike 1 / (1 + e^{-t}).
     const S t = (cos_angle(q, delta, d2) - std::cos(fov_half_angle)) * (0.5 * fov_sharpness);
     return (tanh(t) + 1.0) * 0.5;
+  }
+
+  template <class S>
+  S planning_visibility_of_ray(const Vec4<S>& q, const Vec3<S>& delta, const S& d2) const {
+    const S v = visibility_of_ray(q, delta, d2);
+    if (out_of_view_tail == 0) return v;  // a setting, not the input: no discontinuity
+    const S tail = (cos_angle(q, delta, d2) + 1.0) * (0.5 * out_of_view_tail);
+    return v + (1.0 - v) * tail;
   }
 
   // R(q) c for a constant body vector c, as quat_rotate: c + 2w (u × c) + u × (2 u × c),
