@@ -166,25 +166,30 @@ int main() {
     CHECK(no_tail.planning_visibility<double>(p, level, behind) == no_tail.visibility<double>(p, level, behind));
   }
 
-  // The tail's purpose: with the target 120° off the axis, turning the camera
-  // towards it (a rotation about body y) raises the information. With the tail
-  // d tr(Λ)/dφ is above 0.5 % of its value near the cone (1 % by hand); without it,
-  // it is 1e-10 of that (the logistic's e^{-κ Δcos}).
+  // The tail's purpose: a level camera 2 m up, the target 6 m to the side (72°
+  // off the axis, outside the 50° cone). Moving the body towards the target
+  // raises the information: with the tail d tr(Λ)/dx is above 1 % of its value
+  // with the target near the cone (1.6 m to the side); without it, it is below
+  // 1e-3 of that (the logistic's e^{-κ Δcos}). Tilting the camera towards the
+  // target gains far less than moving: the tail uses the level axis.
   {
-    const V3 p(0, 0, 2);
-    const V3 target = p + V3(std::sin(120 * kDeg), 0, -std::cos(120 * kDeg)) * 2.0;  // 120° from -z, towards +x
-    auto trace_rate = [&](const Camera& c, double turned) {
-      // Rotating about body y by -φ turns a level downward camera's axis towards +x.
-      const double h = 1e-5;
-      const V4 a = quat_exp<double>(V3(0, -(turned + h), 0)), b = quat_exp<double>(V3(0, -(turned - h), 0));
-      return (c.information<double>(p, a, target).trace() - c.information<double>(p, b, target).trace()) / (2 * h);
+    const V3 target(6, 0, 0);
+    auto rate = [&](const Camera& c, const V3& p, const V3& dp, const V3& dphi) {
+      const double h = 1e-6;
+      auto tr = [&](double e) { return c.information<double>(p + e * dp, quat_exp<double>(e * dphi), target).trace(); };
+      return (tr(h) - tr(-h)) / (2 * h);
     };
     Camera no_tail = cam;
     no_tail.out_of_view_tail = 0;
-    const double near_cone = trace_rate(cam, 65 * kDeg);  // the target 55° off the axis
+    const V3 x(1, 0, 0), none = V3::Zero(), tilt(0, -1, 0);  // a rotation about -y turns the axis towards +x
+    const double near_cone = rate(cam, V3(4.4, 0, 2), x, none);
+    const double far = rate(cam, V3(0, 0, 2), x, none);
     CHECK(near_cone > 0);
-    CHECK(trace_rate(cam, 0) > 0.005 * near_cone);
-    CHECK(std::abs(trace_rate(no_tail, 0)) < 1e-10 * near_cone);
+    CHECK(far > 0.01 * near_cone);
+    CHECK(std::abs(rate(no_tail, V3(0, 0, 2), x, none)) < 1e-3 * near_cone);
+    CHECK(std::abs(rate(cam, V3(0, 0, 2), none, tilt)) < 0.1 * far);  // per rad of tilt against per m
+    std::printf("camera tail: d tr(info)/dx far %.2e, near the cone %.2e, without tail %.2e; per rad of tilt %.2e\n",
+                far, near_cone, rate(no_tail, V3(0, 0, 2), x, none), rate(cam, V3(0, 0, 2), none, tilt));
   }
 
   // Hard FOV: straight below a level downward camera is in view; behind (above) is not.
@@ -306,10 +311,12 @@ int main() {
   }
 
   // Closed-form derivatives out of view, where only the tail carries them:
-  // against central differences of information() at targets 70-170° off the axis.
+  // against central differences of information() at targets 70-170° off the
+  // axis, with a tilted mounting so that the level axis depends on the heading.
   {
     Camera c;
     c.variance_growth = 3;
+    c.mounting = quat_to_rotation<double>(quat_exp<double>(V3(0.5, -0.3, 0.2))) * Camera::downward();  // heading matters
     std::mt19937 rng(4);
     std::uniform_real_distribution<double> u(-1, 1);
     double worst = 0, smallest_gradient = std::numeric_limits<double>::infinity();
@@ -331,11 +338,11 @@ int main() {
         J.col(j) = Eigen::Map<const Vec<double, 9>>(dj.data());
       }
       worst = std::max(worst, cotrack_test::max_fd_error(info_d, z, J));
-      smallest_gradient = std::min(smallest_gradient, J.middleCols<4>(3).cwiseAbs().maxCoeff());
+      smallest_gradient = std::min(smallest_gradient, J.leftCols<3>().cwiseAbs().maxCoeff());
     }
     CHECK(worst < 1e-6);
-    CHECK(smallest_gradient > 1e-4);  // the attitude gradient is there (≈ 1e-2 here), not vanishing
-    std::printf("camera out-of-view derivatives: worst FD error %.1e, smallest attitude gradient %.1e\n", worst,
+    CHECK(smallest_gradient > 1e-4);  // the position gradient is there, not vanishing
+    std::printf("camera out-of-view derivatives: worst FD error %.1e, smallest position gradient %.1e\n", worst,
                 smallest_gradient);
   }
 

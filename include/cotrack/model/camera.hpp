@@ -23,12 +23,16 @@
 // 45°, 0.5 at 50°, 0.06 at 55°, 0.003 at 60°, 7e-12 at 90°.
 //
 // The information (what the NMPC plans with) weights R⁻¹ by the planning visibility
-//   v_plan = v + ε (1 - v) (1 + cos θ) / 2,   ε = out_of_view_tail
-// whose tail keeps a gradient towards the target when it is far outside the
-// view, where v and dv/dθ vanish (e^{-κ Δcos}): an agent that lost the target
-// is still predicted to gain information by turning and moving towards it
-// (docs/target_recovery.md). The factor (1 - v) switches the tail off inside
-// the view; out of view it credits at most ε (1 + cos θ_h)/2 of R⁻¹. visibility()
+//   v_plan = v + ε (1 - v) (1 + cos β) / 2,   ε = out_of_view_tail,
+// β the angle between Δ and the level axis a_l = R(q_l) mounting e_z, q_l =
+// (w, 0, 0, z) / √(w² + z²) the rotation about the vertical nearest to q (the
+// body levelled, its heading kept). The tail keeps a gradient towards the
+// target when it is far outside the view, where v and dv/dθ vanish (e^{-κ Δcos}),
+// and it rewards moving the body to where its camera, level, would see the
+// target, not tilting the camera towards it: a multirotor tilts to accelerate,
+// and tilting a body-fixed camera towards a lost target accelerates the body
+// away from it (docs/target_recovery.md). The factor (1 - v) switches the tail
+// off inside the view; out of view it credits at most ε of R⁻¹. visibility()
 // and in_view() (the simulator's) have no tail.
 //
 // All functions are generic in the scalar (double or Dual) and branch only on
@@ -258,17 +262,30 @@ struct Camera {
     if (!offset.isZero(0.0)) dDelta.middleCols<4>(3) = -rotation_jacobian(q, offset);
     const Vec3<double> m = mounting.col(2);
     dAxis.middleCols<4>(3) = rotation_jacobian(q, m);
+    // The level axis a_l = R(q_l) m (file comment) and ∂a_l/∂q through ∂q_l/∂(w, z).
+    const Vec4<double> ql = level_quaternion(q);
+    const Vec3<double> al = rotate_constant(ql, m);
+    Mat<double, 3, 10> dLevelAxis = Mat<double, 3, 10>::Zero();
+    const double n = std::hypot(q(0), q(3));
+    if (out_of_view_tail != 0 && n * n > 1e-12 * q.squaredNorm()) {  // else q_l is the constant identity
+      const Mat<double, 3, 4> R_ql = rotation_jacobian(ql, m);
+      // ∂q̂/∂y = (I - q̂ q̂ᵀ) / n on y = (w, z), q̂ = (q_l,w, q_l,z).
+      const double hw = ql(0), hz = ql(3);
+      dLevelAxis.col(3) = (R_ql.col(0) * (1 - hw * hw) - R_ql.col(3) * (hz * hw)) / n;
+      dLevelAxis.col(6) = (R_ql.col(3) * (1 - hz * hz) - R_ql.col(0) * (hw * hz)) / n;
+    }
 
     // Scalars: cos θ = a·Δ / √(|a|² d²); σ = ½ (1 + tanh τ), τ = ½ κ (cos θ - cos θ_h);
-    // v = σ + ε (1 - σ)(1 + cos θ)/2; weight w = v / s(d²); Λ = along Δ Δᵀ + across I with along = w β / d², across = w / f_xy.
+    // cos β = a_l·Δ / d (|a_l| = 1); v = σ + ε (1 - σ)(1 + cos β)/2; weight w = v / s(d²); Λ = along Δ Δᵀ + across I with along = w β / d², across = w / f_xy.
     const Vec3<double> a = optical_axis(q);
     const double n2 = a.squaredNorm(), ad = a.dot(delta);
     const double root = std::sqrt(n2 * d2), c = ad / root;
     const double th = std::tanh(0.5 * fov_sharpness * (c - std::cos(fov_half_angle)));
     const double sigma = 0.5 * (1 + th), dsigma_dc = 0.25 * fov_sharpness * (1 - th * th);
-    const double tail = 0.5 * out_of_view_tail * (1 + c);
+    const double d = std::sqrt(d2), cb = al.dot(delta) / d;
+    const double tail = 0.5 * out_of_view_tail * (1 + cb);
     const double v = sigma + (1 - sigma) * tail;
-    const double dv_dc = dsigma_dc * (1 - tail) + 0.5 * out_of_view_tail * (1 - sigma);
+    const double dv_dc = dsigma_dc * (1 - tail), dv_dcb = 0.5 * out_of_view_tail * (1 - sigma);
     const double s = variance_scale(d2);
     const double ds_dd2 = variance_growth / (reference_distance * reference_distance) / (1 + variance_growth);
     const double w = v / s, beta = 1 / f_z - 1 / f_xy;
@@ -284,7 +301,8 @@ struct Camera {
       const double dn2 = 2 * a.dot(dA);
       const double dad = a.dot(dD) + delta.dot(dA);
       const double dc = dad / root - 0.5 * c * (dn2 / n2 + dd2 / d2);
-      const double dw = (dv_dc * dc - w * ds_dd2 * dd2) / s;
+      const double dcb = (al.dot(dD) + delta.dot(dLevelAxis.col(k))) / d - 0.5 * cb * dd2 / d2;
+      const double dw = (dv_dc * dc + dv_dcb * dcb - w * ds_dd2 * dd2) / s;
       const double dalong = beta * (dw - w * dd2 / d2) / d2;
       const Mat3<double> sym = dD * delta.transpose();
       out.d[static_cast<std::size_t>(k)] = dalong * DDt + along * (sym + sym.transpose());
@@ -353,8 +371,22 @@ struct Camera {
   S planning_visibility_of_ray(const Vec4<S>& q, const Vec3<S>& delta, const S& d2) const {
     const S v = visibility_of_ray(q, delta, d2);
     if (out_of_view_tail == 0) return v;  // a setting, not the input: no discontinuity
-    const S tail = (cos_angle(q, delta, d2) + 1.0) * (0.5 * out_of_view_tail);
+    using std::sqrt;
+    const Vec3<S> al = rotate_constant(level_quaternion(q), Vec3<double>(mounting.col(2)));
+    const S tail = (al.dot(delta) / sqrt(d2) + 1.0) * (0.5 * out_of_view_tail);
     return v + (1.0 - v) * tail;
+  }
+
+  // q_l = (w, 0, 0, z) / √(w² + z²): the rotation about the vertical nearest to q
+  // (largest |⟨q, q_l⟩|). Identity for a body turned upside down (w = z = 0),
+  // where the heading is undefined.
+  template <class S>
+  static Vec4<S> level_quaternion(const Vec4<S>& q) {
+    using std::sqrt;
+    const S n2 = q(0) * q(0) + q(3) * q(3);
+    if (!(value_of(n2) > 1e-12 * value_of(q.squaredNorm()))) return Vec4<S>(S(1), S(0), S(0), S(0));
+    const S n = sqrt(n2);
+    return Vec4<S>(q(0) / n, S(0), S(0), q(3) / n);
   }
 
   // R(q) c for a constant body vector c, as quat_rotate: c + 2w (u × c) + u × (2 u × c),
