@@ -12,25 +12,31 @@
 // keeps the constant-position model of the other examples (the thesis's
 // combination: a richer IKF, a constant-position embedded filter).
 //
-// Camera and tuning: common/tuning.hpp (pinhole variances, 60° half angle). The
-// thesis's claims checked: the target stays in view (visible_fraction > 0.9,
-// the share of control periods in which at least one agent sees it) and the
-// rotor forces and rates never leave their bounds (max_force_violation_N and
+// Camera and tuning: common/tuning.hpp (pinhole variances, 60° half angle,
+// out-of-view tail 0.5). The thesis's claims checked: the target stays in view
+// (visible_fraction ≥ 0.98, the share of control periods in which at least one
+// agent sees it), every loss of sight is regained within 3 s, and the rotor
+// forces and rates never leave their bounds (max_force_violation_N and
 // max_rate_violation zero, to 1e-9). These measure the plan's first input as
 // the QP returned it, before TrackingNmpc clips its commands to the bounds
 // (sim/step_record.hpp); the clipped commands are within bounds by
 // construction, so they alone would prove nothing. lost_events counts every
 // time an agent loses sight of the target (in view → out of view), summed
-// over agents.
+// over agents; regain_max_s is the longest time until that agent saw it
+// again, never_regained the losses still open at the end. Recovery comes from
+// the planning visibility's out-of-view tail (Camera::out_of_view_tail,
+// docs/target_recovery.md), which --tail sets.
 //
 // Output: track_moving_<agents>.csv (truth, estimate, per-agent positions,
 // measurements, rotor forces and rates with bounds) and the summary
 // rms_estimate_error_m, visible_fraction, max_force_violation_N,
-// max_rate_violation, lost_events.
+// max_rate_violation, lost_events, never_regained, regain_max_s.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include <cotrack/sim/csv_writer.hpp>
 
@@ -48,7 +54,8 @@ int main(int argc, char** argv) {
                                      {"speed", "target speed [m/s] (default 0.3)"},
                                      {"burst", "speed of the 2 s dash at 49 s [m/s] (default 1.4)"},
                                      {"filter_noise", "noise_scale of the constant-velocity IKF (default 0.002)"},
-                                     {"weight", "perception weight (default 5e3 for 1 agent, 5e4 for 2)"}});
+                                     {"weight", "perception weight (default 5e3 for 1 agent, 5e4 for 2)"},
+                                     {"tail", "out-of-view tail of the planning visibility (default 0.5)"}});
   const int agents = static_cast<int>(opt.number("agents", 2));
   if (agents != 1 && agents != 2) {
     std::fprintf(stderr, "--agents must be 1 or 2\n");
@@ -81,6 +88,7 @@ int main(int argc, char** argv) {
   for (int i = 0; i < agents; ++i) {
     e.scenario.agents.push_back(free_agent(starts[static_cast<std::size_t>(i)]));
     e.cameras.push_back(pinhole_camera());
+    e.cameras.back().out_of_view_tail = opt.number("tail", e.cameras.back().out_of_view_tail);
   }
 
   const std::string file = "track_moving_" + std::to_string(agents) + ".csv";
@@ -103,7 +111,9 @@ int main(int argc, char** argv) {
 
   double err2 = 0, max_force = 0, max_rate = 0;
   int samples = 0, visible = 0, lost = 0, steps = 0;
+  double regain_max = 0;
   std::vector<bool> was_in_view(static_cast<std::size_t>(agents), true);
+  std::vector<double> lost_since(static_cast<std::size_t>(agents), -1);  // < 0: not lost
   const char* plant = run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
     csv.add(r.time).add(r.target_position).add(r.estimate_position).add(r.trace_P).add(r.planned_trace_P);
     csv.add(r.nmpc.cost.total()).add(r.nmpc.cost.perception).add(double(static_cast<int>(r.nmpc.status)));
@@ -116,8 +126,16 @@ int main(int argc, char** argv) {
       max_force = std::max(max_force, a.force_violation);
       max_rate = std::max(max_rate, a.rate_violation);
       if (r.time >= perception_start) {
-        if (was_in_view[static_cast<std::size_t>(i)] && !a.in_view) ++lost;
-        was_in_view[static_cast<std::size_t>(i)] = a.in_view;
+        const std::size_t k = static_cast<std::size_t>(i);
+        if (was_in_view[k] && !a.in_view) {
+          ++lost;
+          lost_since[k] = r.time;
+        }
+        if (a.in_view && lost_since[k] >= 0) {
+          regain_max = std::max(regain_max, r.time - lost_since[k]);
+          lost_since[k] = -1;
+        }
+        was_in_view[k] = a.in_view;
       }
     }
     viewer.add(csv, r);
@@ -130,6 +148,8 @@ int main(int argc, char** argv) {
     ++steps;
   });
   csv.close();
+  int never_regained = 0;
+  for (double t : lost_since) never_regained += t >= 0 ? 1 : 0;
   const double rms = std::sqrt(err2 / std::max(samples, 1));
   const double visible_fraction = double(visible) / std::max(samples, 1);
   std::printf("%d agent(s), %d control periods, plant %s: wrote %s\n", agents, steps, plant, opt.path(file).c_str());
@@ -140,7 +160,10 @@ int main(int argc, char** argv) {
   s.add("max_force_violation_N", max_force);
   s.add("max_rate_violation", max_rate);
   s.add("lost_events", lost);
-  s.expect(visible_fraction > 0.9, "at least one agent sees the target more than 90 % of the time");
+  s.add("never_regained", never_regained);
+  s.add("regain_max_s", regain_max);
+  s.expect(visible_fraction >= 0.98, "at least one agent sees the target at least 98 % of the time");
+  s.expect(never_regained == 0 && regain_max <= 3, "every loss of sight is regained within 3 s");
   s.expect(max_force <= 1e-9, "rotor forces stay within their bounds");
   s.expect(max_rate <= 1e-9, "rotor force rates stay within their bounds");
   return s.finish(opt);

@@ -40,6 +40,15 @@
 // away from it. With 50° the pair's optimum lies 40° off axis, and after the
 // disturbances of optimal_config_dual one agent lost the target (tr P back at
 // the one-agent level); with 60° the optimum lies ~18° inside the cone.
+//
+// Out-of-view tail ε = 0.5 (Camera::out_of_view_tail, library default 0.05;
+// docs/target_recovery.md). It gives the planner a gradient towards a lost
+// target, on the level camera's axis, and near the edge of the view it pulls
+// the body over the target instead of letting it tilt the camera towards it
+// and accelerate away. track_moving, full length: with 0.05 one quadrotor lost
+// the target after the dash and never regained it (seed 1), with 0.2 one
+// quadrotor kept it but one of two did not, with 0.35 two kept it with seed 1
+// but not seed 2; with 0.5 neither team lost it (seeds 1-3 for two, 1-2 for one).
 
 #include <cotrack/model/camera.hpp>
 #include <cotrack/ocp/costs.hpp>
@@ -65,6 +74,8 @@ inline constexpr double kHeight = 2.0;
 inline constexpr double kTargetNoise = 1e-3;
 /// Half angle of the examples' cameras [rad].
 inline constexpr double kFovHalfAngle = 60 * std::numbers::pi / 180;
+/// ε of the examples' cameras' planning visibility tail (see file comment).
+inline constexpr double kOutOfViewTail = 0.5;
 
 /// NMPC settings of the examples: thesis horizon (T = 1 s, N = 20, period 50 ms),
 /// RTI, trace-of-P perception with perception_weight(agents).
@@ -85,13 +96,14 @@ inline cotrack::ReferenceWeights reference_weights() {
 }
 
 /// The examples' camera: the default variances growing with distance as
-/// s(d) = (1 + k d²)/(1 + k), 60° half angle. k = 10 (the default) is ≈ d², a
+/// s(d) = (1 + k d²)/(1 + k), 60° half angle, out-of-view tail kOutOfViewTail. k = 10 (the default) is ≈ d², a
 /// pinhole camera's law; it also reproduces table 6.2's centre vs corner ratio
 /// (tr R 2.81e-3 vs 5.36e-3 m² here, 2.80e-3 vs 5.62e-3 there).
 inline cotrack::Camera pinhole_camera(double growth = 10) {
   cotrack::Camera c;
   c.variance_growth = growth;
   c.fov_half_angle = kFovHalfAngle;
+  c.out_of_view_tail = kOutOfViewTail;
   return c;
 }
 
