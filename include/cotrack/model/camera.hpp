@@ -276,7 +276,9 @@ struct Camera {
     }
 
     // Scalars: cos θ = a·Δ / √(|a|² d²); σ = ½ (1 + tanh τ), τ = ½ κ (cos θ - cos θ_h);
-    // cos β = a_l·Δ / d (|a_l| = 1); v = σ + ε (1 - σ)(1 + cos β)/2; weight w = v / s(d²); Λ = along Δ Δᵀ + across I with along = w β / d², across = w / f_xy.
+    // cos β = a_l·Δ / d (|a_l| = 1, β the level-axis angle); v = σ + ε (1 - σ)(1 + cos β)/2;
+    // weight w = v / s(d²); Λ = along Δ Δᵀ + across I with along = w b / d², across = w / f_xy,
+    // b = 1/f_z - 1/f_xy (`beta`).
     const Vec3<double> a = optical_axis(q);
     const double n2 = a.squaredNorm(), ad = a.dot(delta);
     const double root = std::sqrt(n2 * d2), c = ad / root;
