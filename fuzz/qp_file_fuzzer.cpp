@@ -7,7 +7,7 @@
 //   scale) are at most 1e-6, unless extreme_scale() (a known finding);
 // - Infeasible: no feasibility witness exists among the box projections of 0
 //   and of the returned iterate (a witness that meets every row exactly
-//   would prove the report wrong), unless zero_on_hessian_diagonal() (known);
+//   would prove the report wrong);
 // - InvalidInput never follows a successful parse (the reader already
 //   refused what the solver refuses), except for the known finding of
 //   infinite_side_refused() below.
@@ -141,10 +141,6 @@ bool extreme_scale(const QpProblem& qp) {
          outside(qp.ub, true) || outside(qp.lbA, true) || outside(qp.ubA, true);
 }
 
-/// Known finding (fuzz/findings/README.md): with a semi-definite H (a zero on
-/// its diagonal) and a feasible set that is a single point, the solver
-/// reported Infeasible. The witness check is skipped for such H.
-bool zero_on_hessian_diagonal(const QpProblem& qp) { return (qp.H.diagonal().array() == 0).any(); }
 
 }  // namespace
 
@@ -185,7 +181,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                    info.complementarity_residual);
     FUZZ_CHECK(residual <= 1e-6);
   }
-  if (info.status == QpStatus::Infeasible && !zero_on_hessian_diagonal(qp)) {
+  if (info.status == QpStatus::Infeasible) {
     FUZZ_CHECK(!feasible_witness(qp, VectorXd::Zero(n)));
     FUZZ_CHECK(!feasible_witness(qp, solver.solution()));
   }

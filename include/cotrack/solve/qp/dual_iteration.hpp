@@ -197,7 +197,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
         for (int j = 0; j < q_; ++j) {
           if (z(j) <= 0.0 || is_equality(ws_(j))) continue;
           const double tj = lam_(j) / z(j);
-          if (tj < t || (bland && tj == t && ws_(j) < ws_(out))) {
+          if (tj < t || (bland && tj == t && out >= 0 && ws_(j) < ws_(out))) {
             t = tj;
             out = j;
           }
