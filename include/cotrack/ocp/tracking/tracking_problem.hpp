@@ -175,7 +175,7 @@ class TrackingProblem {
     // would stay in every later QP (fuzz/findings/nmpc_cold_step_poisons_rows).
     if (!force_rows_built_) {
       build_force_rows(w, A_);
-      force_rows_built_ = std::isfinite(A_.topRows(N * nu).sum());
+      force_rows_built_ = std::isfinite(A_.topRows(L::num_force_rows).sum());
     }
     coupling_.condense(settings_, w, H_);
     if (distance_.per_node() > 0) {
