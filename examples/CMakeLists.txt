@@ -38,6 +38,7 @@ set(COTRACK_EXAMPLES
   "optimal_config_dual\;two_quadrotors"
   "one_vs_two\;quadrotor\;two_quadrotors"
   "track_moving\;quadrotor\;two_quadrotors"
+  "track_random\;quadrotor\;two_quadrotors"
   "timing\;quadrotor\;two_quadrotors"
   "heterogeneous\;quad_hex\;quadrotor\;hexarotor")
 foreach(entry IN LISTS COTRACK_EXAMPLES)
@@ -63,6 +64,7 @@ if(COTRACK_BUILD_TESTS)
     "one_vs_two\;one_vs_two"
     "track_moving_1\;track_moving\;--agents\;1"
     "track_moving_2\;track_moving\;--agents\;2"
+    "track_random\;track_random"
     "timing\;timing"
     "heterogeneous\;heterogeneous")
   foreach(entry IN LISTS example_runs)

@@ -11,6 +11,7 @@ examples write that is present in DIR becomes one or more PNGs next to it:
   one_vs_two.csv            -> one_vs_two.png               (6.9)
   static_setups.csv         -> static_setups.png            (table 6.2, static tests)
   track_moving_N.csv        -> track_moving_N.png (6.11/6.13), _measurements.png (6.14), _inputs.png (6.12)
+  track_random_N.csv (+ _losses.csv) -> track_random.png   (regain times and visible fractions, N = 1, 2)
   timing_histogram.csv      -> timing_histogram.png         (6.15)
   heterogeneous.csv         -> heterogeneous.png
   campaign.csv (+ campaign_losses.csv) -> campaign.png     (tools/campaign: tr P, regain and step time histograms)
@@ -240,6 +241,32 @@ def plot_track(d, name, out, written):
     save(fig, os.path.join(out, f"{name}_inputs.png"), written)
 
 
+def plot_track_random(teams, out, written):
+    """teams: {agents: (missions, losses)} of track_random."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
+    top = max([3.5] + [float(np.max(l["regain_s"])) for _, l in teams.values() if l.size])
+    bins = np.linspace(0, top * 1.02, 40)
+    for n, (missions, losses) in sorted(teams.items()):
+        regained = losses["regain_s"][losses["regained"] == 1] if losses.size else np.array([])
+        never = int(np.sum((losses["regained"] == 0) & (losses["censored"] == 0))) if losses.size else 0
+        label = f"{n} quadrotor(s): {regained.size} regained, {never} never"
+        axes[0].hist(regained, bins=bins, alpha=0.6, label=label)
+        axes[1].plot(missions["seed"], missions["visible_fraction"], "o", ms=4, label=f"{n} quadrotor(s)")
+    axes[0].axvline(3.0, color="k", ls="--", lw=1, label="3 s")
+    axes[0].set_yscale("log")
+    axes[0].set_xlabel("time to regain the target after a loss [s]")
+    axes[0].set_ylabel("losses")
+    axes[0].legend(fontsize=8)
+    axes[1].set_xlabel("mission seed")
+    axes[1].set_ylabel("visible fraction (any agent)")
+    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    count = len(next(iter(teams.values()))[0])
+    fig.suptitle(f"Random target walks: {count} missions per team size")
+    save(fig, os.path.join(out, "track_random.png"), written)
+
+
 def plot_timing(d, out, written):
     fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
     width = d["bin_hi_us"][0] - d["bin_lo_us"][0]
@@ -326,6 +353,13 @@ def main():
         name = f"track_moving_{n}"
         if os.path.exists(path(name + ".csv")):
             plot_track(load(path(name + ".csv")), name, out, written)
+    teams = {}
+    for n in (1, 2):
+        name = f"track_random_{n}"
+        if os.path.exists(path(name + ".csv")) and os.path.exists(path(name + "_losses.csv")):
+            teams[n] = (np.atleast_1d(load(path(name + ".csv"))), np.atleast_1d(load(path(name + "_losses.csv"))))
+    if teams:
+        plot_track_random(teams, out, written)
     if os.path.exists(path("timing_histogram.csv")):
         plot_timing(load(path("timing_histogram.csv")), out, written)
     if os.path.exists(path("heterogeneous.csv")):

@@ -23,9 +23,10 @@
 // construction, so they alone would prove nothing. lost_events counts every
 // time an agent loses sight of the target (in view → out of view), summed
 // over agents; regain_max_s is the longest time until that agent saw it
-// again, never_regained the losses still open at the end. Recovery comes from
-// the planning visibility's out-of-view tail (Camera::out_of_view_tail,
-// docs/target_recovery.md), which --tail sets.
+// again, never_regained the losses still open at the end
+// (common/sight_losses.hpp). Recovery comes from the planning visibility's
+// out-of-view tail (Camera::out_of_view_tail, docs/target_recovery.md), which
+// --tail sets.
 //
 // Output: track_moving_<agents>.csv (truth, estimate, per-agent positions,
 // measurements, rotor forces and rates with bounds) and the summary
@@ -42,6 +43,7 @@
 
 #include "common/cli.hpp"
 #include "common/experiment.hpp"
+#include "common/sight_losses.hpp"
 #include "common/tuning.hpp"
 
 using namespace cotrack;
@@ -110,10 +112,8 @@ int main(int argc, char** argv) {
   }
 
   double err2 = 0, max_force = 0, max_rate = 0;
-  int samples = 0, visible = 0, lost = 0, steps = 0;
-  double regain_max = 0;
-  std::vector<bool> was_in_view(static_cast<std::size_t>(agents), true);
-  std::vector<double> lost_since(static_cast<std::size_t>(agents), -1);  // < 0: not lost
+  int samples = 0, visible = 0, steps = 0;
+  SightLosses losses(agents, perception_start);
   const char* plant = run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
     csv.add(r.time).add(r.target_position).add(r.estimate_position).add(r.trace_P).add(r.planned_trace_P);
     csv.add(r.nmpc.cost.total()).add(r.nmpc.cost.perception).add(double(static_cast<int>(r.nmpc.status)));
@@ -125,19 +125,8 @@ int main(int argc, char** argv) {
       csv.add(a.force_min(0)).add(a.force_max(0)).add(a.rate_min(0)).add(a.rate_max(0));
       max_force = std::max(max_force, a.force_violation);
       max_rate = std::max(max_rate, a.rate_violation);
-      if (r.time >= perception_start) {
-        const std::size_t k = static_cast<std::size_t>(i);
-        if (was_in_view[k] && !a.in_view) {
-          ++lost;
-          lost_since[k] = r.time;
-        }
-        if (a.in_view && lost_since[k] >= 0) {
-          regain_max = std::max(regain_max, r.time - lost_since[k]);
-          lost_since[k] = -1;
-        }
-        was_in_view[k] = a.in_view;
-      }
     }
+    losses.observe(r);
     viewer.add(csv, r);
     csv.end_row();
     if (r.time >= perception_start) {
@@ -148,8 +137,8 @@ int main(int argc, char** argv) {
     ++steps;
   });
   csv.close();
-  int never_regained = 0;
-  for (double t : lost_since) never_regained += t >= 0 ? 1 : 0;
+  const int never_regained = losses.never_regained();
+  const double regain_max = losses.regain_max_s();
   const double rms = std::sqrt(err2 / std::max(samples, 1));
   const double visible_fraction = double(visible) / std::max(samples, 1);
   std::printf("%d agent(s), %d control periods, plant %s: wrote %s\n", agents, steps, plant, opt.path(file).c_str());
@@ -159,7 +148,7 @@ int main(int argc, char** argv) {
   s.add("visible_fraction", visible_fraction);
   s.add("max_force_violation_N", max_force);
   s.add("max_rate_violation", max_rate);
-  s.add("lost_events", lost);
+  s.add("lost_events", losses.lost_events());
   s.add("never_regained", never_regained);
   s.add("regain_max_s", regain_max);
   s.expect(visible_fraction >= 0.98, "at least one agent sees the target at least 98 % of the time");

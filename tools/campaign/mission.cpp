@@ -10,6 +10,7 @@
 #include <cotrack/sim/random.hpp>
 
 #include "mission.hpp"
+#include "random_walk.hpp"
 
 namespace cotrack_campaign {
 namespace {
@@ -25,32 +26,6 @@ std::uint64_t mix(std::uint64_t z) {
 }
 
 double uniform(cotrack::sim::RandomSource& r, double lo, double hi) { return lo + (hi - lo) * r.uniform(); }
-
-/// A horizontal random walk from the origin: stops, walks with turns, dashes.
-cotrack::sim::TargetTrajectory random_walk(cotrack::sim::RandomSource& r, double start, double duration,
-                                           double& max_speed) {
-  std::vector<cotrack::sim::VelocitySegment> segments;
-  double t = start, heading = uniform(r, -std::numbers::pi, std::numbers::pi);
-  max_speed = 0;
-  while (t < duration) {
-    const double kind = r.uniform();
-    double speed = 0, length = uniform(r, 1.0, 4.0);
-    if (kind < 0.25) {
-      speed = 0;  // a stop
-    } else if (kind < 0.8) {
-      speed = uniform(r, 0.1, 1.0);  // a walk, turning by about a radian
-      heading += r.normal();
-    } else {
-      speed = uniform(r, 1.2, 2.0);  // a dash, in any direction
-      heading = uniform(r, -std::numbers::pi, std::numbers::pi);
-      length = uniform(r, 0.5, 2.0);
-    }
-    segments.push_back({t, Vec3<double>(speed * std::cos(heading), speed * std::sin(heading), 0)});
-    max_speed = std::max(max_speed, speed);
-    t += length;
-  }
-  return cotrack::sim::TargetTrajectory::piecewise_velocity(Vec3<double>::Zero(), std::move(segments));
-}
 
 /// Required agent-agent separation (DistanceConstraintSettings' default) and
 /// obstacle margin, plus what the starts keep on top of them.
@@ -71,7 +46,7 @@ MissionSpec draw_mission(std::uint64_t seed, int index, double duration) {
   if (s.static_target)
     s.target = cotrack::sim::TargetTrajectory::fixed(Vec3<double>::Zero());
   else
-    s.target = random_walk(r, s.perception_start + uniform(r, 0.0, 1.0), duration, s.max_target_speed);
+    s.target = cotrack_examples::random_walk(r, s.perception_start + uniform(r, 0.0, 1.0), duration, s.max_target_speed);
 
   const int n_obstacles = r.uniform() < 0.5 ? 0 : (r.uniform() < 0.5 ? 1 : 2);
   for (int i = 0; i < n_obstacles; ++i) {
