@@ -251,7 +251,11 @@ def plot_track_random(teams, out, written):
         never = int(np.sum((losses["regained"] == 0) & (losses["censored"] == 0))) if losses.size else 0
         label = f"{n} quadrotor(s): {regained.size} regained, {never} never"
         axes[0].hist(regained, bins=bins, alpha=0.6, label=label)
-        axes[1].plot(missions["seed"], missions["visible_fraction"], "o", ms=4, label=f"{n} quadrotor(s)")
+        fell = missions["min_agent_height_m"] < 0
+        line = axes[1].plot(missions["seed"][~fell], missions["visible_fraction"][~fell], "o", ms=4,
+                            label=f"{n} quadrotor(s)")[0]
+        axes[1].plot(missions["seed"][fell], missions["visible_fraction"][fell], "x", ms=5, color=line.get_color(),
+                     label=f"{n} quadrotor(s), an agent fell below z = 0 ({int(np.sum(fell))})")
     axes[0].axvline(3.0, color="k", ls="--", lw=1, label="3 s")
     axes[0].set_yscale("log")
     axes[0].set_xlabel("time to regain the target after a loss [s]")
