@@ -21,6 +21,9 @@ foreach(source IN LISTS COTRACK_TEST_SOURCES)
   set_tests_properties(${component} PROPERTIES TIMEOUT 900)
 endforeach()
 
+# The recovery test flies the examples' tuning and counts losses of sight as they do.
+target_include_directories(target_recovery_test PRIVATE ${PROJECT_SOURCE_DIR}/examples/common)
+
 # Compile-fail tests: each tests/compile_fail/<case>.cpp must NOT compile, and
 # the compiler's message must contain the text on its first line after "// expect: ".
 file(GLOB COTRACK_FAIL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/*.cpp)

@@ -1,0 +1,87 @@
+// Regaining a lost target (docs/target_recovery.md), in closed loop with the
+// examples' tuning (examples/common/tuning.hpp: weights, cameras with the
+// out-of-view tail kOutOfViewTail) and RK4 plant:
+// - two quadrotors settle over a static target; at t0 the target jumps 3 m
+//   along x, out of quadrotor 1's field of view and inside quadrotor 0's;
+// - quadrotor 0 keeps it in view and the filter follows it to its new place;
+// - quadrotor 1 regains sight within 3 s of every loss that begins in the 8 s
+//   after the jump (losses and regains as track_moving counts them,
+//   examples/common/sight_losses.hpp). Without the tail (out_of_view_tail = 0)
+//   quadrotor 1 loses the target for good 1.4 s after the jump, flying away
+//   from it; with ε = 0.05 or 0.2 it does so within 6 s.
+// Not specified, because it does not hold yet (docs/target_recovery.md):
+// quadrotor 1 flying back over the target. With the tail it hovers about 9 m
+// away and glimpses the target by tilting its camera, each glimpse a little
+// later than the last; hence the 8 s window.
+#include <cotrack/model/presets.hpp>
+#include <cotrack/model/target.hpp>
+#include <cotrack/sim/closed_loop.hpp>
+
+#include <cmath>
+#include <cstdio>
+
+#include "check.hpp"
+#include "shared_instances.hpp"  // the NMPC used here is compiled once, in instances/
+#include "sight_losses.hpp"
+#include "tuning.hpp"
+
+using namespace cotrack;
+using namespace cotrack::sim;
+using V3 = Vec3<double>;
+using Pair = instances::TwoQuadrotors;
+
+namespace {
+
+constexpr double kJumpAt = 4.0;         // t0 [s]
+constexpr double kWindow = 8.0;         // losses beginning in [t0, t0 + kWindow) must be regained [s]
+constexpr double kRegainBound = 3.0;    // issue 21's bound [s]
+const V3 kJump(3.0, 0, 0);              // [m]
+
+void regains_after_a_jump_out_of_view() {
+  Pair team(presets::thesis_quadrotor(), presets::thesis_quadrotor());
+  for (Camera& c : team.cameras) c = cotrack_examples::pinhole_camera();
+  Scenario s;
+  s.duration = kJumpAt + kWindow + kRegainBound;
+  s.perception_start = 0.5;
+  s.target = TargetTrajectory::scripted([](double t) { return t < kJumpAt ? V3::Zero() : kJump; });
+  s.agents = {cotrack_examples::free_agent(V3(1.2, 0.3, cotrack_examples::kHeight)),
+              cotrack_examples::free_agent(V3(-1.2, -0.3, cotrack_examples::kHeight))};
+  const ConstantPosition target_model{.noise_scale = cotrack_examples::kTargetNoise};
+  ClosedLoop<Pair, ConstantPosition> loop(team, target_model, target_model, s, cotrack_examples::nmpc_settings(2));
+
+  cotrack_examples::SightLosses losses(2, kJumpAt);
+  bool both_before = true, first_keeps_it = true;
+  StepRecord last;
+  loop.run([&](const StepRecord& r) {
+    losses.observe(r);
+    if (r.time >= kJumpAt - 1 && r.time < kJumpAt) both_before = both_before && r.agents_in_view() == 2;
+    if (r.time >= kJumpAt) first_keeps_it = first_keeps_it && r.agent[0].in_view;
+    last = r;
+  });
+  CHECK(both_before);  // settled: both see the target in the second before the jump
+  CHECK(first_keeps_it);   // quadrotor 0 never loses it
+  CHECK((last.estimate_position - kJump).norm() < 0.1);
+
+  int losses_in_window = 0;
+  bool lost_at_jump = false;
+  for (const auto& l : losses.losses()) {
+    std::printf("quadrotor %d lost the target at %.2f s, regained after %.2f s (< 0: never)\n", l.agent, l.lost_at,
+                l.regain_s);
+    CHECK(l.agent == 1);
+    lost_at_jump = lost_at_jump || l.lost_at < kJumpAt + 0.1;
+    if (l.lost_at >= kJumpAt + kWindow) continue;
+    ++losses_in_window;
+    CHECK(l.regain_s >= 0 && l.regain_s <= kRegainBound);
+  }
+  CHECK(lost_at_jump);  // the jump takes the target out of quadrotor 1's view
+  CHECK(losses_in_window >= 1);
+  std::printf("quadrotor 1 ends %.1f m from the target (horizontally)\n",
+              (last.agent[1].position - last.target_position).head<2>().norm());
+}
+
+}  // namespace
+
+int main() {
+  regains_after_a_jump_out_of_view();
+  return cotrack_test::report("target_recovery");
+}
