@@ -7,7 +7,7 @@
 // - quadrotor 1 regains sight within 3 s of every loss that begins in the 8 s
 //   after the jump (losses and regains as track_moving counts them,
 //   examples/common/sight_losses.hpp). Without the tail (out_of_view_tail = 0)
-//   quadrotor 1 loses the target for good 1.4 s after the jump, flying away
+//   quadrotor 1 loses the target for good 1.45 s after the jump, flying away
 //   from it; with ε = 0.05 or 0.2 it does so within 6 s.
 // Not specified, because it does not hold yet (docs/target_recovery.md):
 // quadrotor 1 flying back over the target. With the tail it hovers about 9 m
