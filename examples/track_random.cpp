@@ -69,7 +69,7 @@ struct Mission {
   double visible_fraction = 0;
   double rms_estimate_error = 0;  ///< [m], after the perception start
   double max_agent_target_distance = 0;  ///< largest horizontal agent-target distance [m], after the perception start
-  double min_agent_height = 1e9;         ///< lowest agent z [m] (< 0: below the ground, the flight diverged)
+  double min_agent_height = 1e9;         ///< lowest agent z [m], after the perception start (< 0: the flight diverged)
   SightLosses losses{0, 0};
   int never_regained = 0;  ///< losses open at the end that began at least kRegainBound before it
   int censored = 0;        ///< losses open at the end that began less than kRegainBound before it
@@ -77,6 +77,8 @@ struct Mission {
   bool failed() const { return never_regained > 0 || losses.regain_max_s() > kRegainBound; }
 };
 
+/// Flies mission `index` (seed --seed + index) with `agents` quadrotors for
+/// `duration` [s]; with `trace`, writes its per-period CSV (throws if it cannot).
 Mission fly(int agents, int index, const Options& opt, double duration, bool trace) {
   Mission m;
   m.index = index;
