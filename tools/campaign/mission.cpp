@@ -46,7 +46,8 @@ MissionSpec draw_mission(std::uint64_t seed, int index, double duration) {
   if (s.static_target)
     s.target = cotrack::sim::TargetTrajectory::fixed(Vec3<double>::Zero());
   else
-    s.target = cotrack_examples::random_walk(r, s.perception_start + uniform(r, 0.0, 1.0), duration, s.max_target_speed);
+    s.target = cotrack_examples::random_walk(r, s.perception_start + uniform(r, 0.0, 1.0), duration,
+                                             s.max_target_speed);
 
   const int n_obstacles = r.uniform() < 0.5 ? 0 : (r.uniform() < 0.5 ? 1 : 2);
   for (int i = 0; i < n_obstacles; ++i) {
