@@ -22,8 +22,8 @@
 // agent fell below z = 0: the flight diverged, and the hard cone of a camera
 // tumbling far away then "sees" the target in flickers that count as regains,
 // so the loss keys alone can look better than the mission was). --check
-// asserts the targets for every team size flown: never_regained = 0 and
-// regain_p95_s ≤ 3.
+// asserts the targets for every team size flown, never_regained = 0 and
+// regain_p95_s ≤ 3, and that no mission fell below the ground.
 //
 // Output: track_random_<n>.csv (one row per mission), track_random_<n>_losses.csv
 // (one row per loss: mission, seed, agent, when, regain time or -1, censored), with
@@ -206,6 +206,7 @@ int main(int argc, char** argv) {
     s.add("missions_below_ground_" + n, below_ground);
     s.expect(never == 0, n + " agent(s): every loss of sight is regained");
     s.expect(p95 <= kRegainBound, n + " agent(s): 95 % of the losses are regained within 3 s");
+    s.expect(below_ground == 0, n + " agent(s): no agent falls below the ground");
   }
   s.add("duration_s", duration);
   return s.finish(opt);
