@@ -261,6 +261,7 @@ void invalid_obstacles_and_settings_are_refused() {
   };
   CHECK(refused([&](NmpcSettings& s) { s.variance_guard = inf; }));
   CHECK(refused([&](NmpcSettings& s) { s.information_floor = inf; }));
+  CHECK(refused([&](NmpcSettings& s) { s.perception_trace_limit = std::nan(""); }));
   CHECK(refused([&](NmpcSettings& s) { s.avoidance.weight = inf; }));
   CHECK(refused([&](NmpcSettings& s) { s.quaternion_tolerance = inf; }));
   // Times that would make h or τ underflow, or a period beyond the plan

@@ -9,6 +9,12 @@
 //   examples/common/sight_losses.hpp). Without the tail (out_of_view_tail = 0)
 //   quadrotor 1 loses the target for good 1.45 s after the jump, flying away
 //   from it; with ε = 0.05 or 0.2 it does so within 6 s.
+// - a target that dashes out of a lone quadrotor's view and is not seen again
+//   does not bring the quadrotor down: while the constant-velocity filter's
+//   estimate runs on and its covariance grows, the quadrotor stays above 1 m
+//   and within 60° of level (NmpcSettings::perception_trace_limit; without it
+//   the perception term's pull, which grows like P², tilts the quadrotor until
+//   it falls).
 // Not specified, because it does not hold yet (docs/target_recovery.md):
 // quadrotor 1 flying back over the target. With the tail it hovers about 9 m
 // away and glimpses the target by tilting its camera, each glimpse a little
@@ -17,6 +23,7 @@
 #include <cotrack/model/target.hpp>
 #include <cotrack/sim/closed_loop.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -29,6 +36,7 @@ using namespace cotrack;
 using namespace cotrack::sim;
 using V3 = Vec3<double>;
 using Pair = instances::TwoQuadrotors;
+using Solo = instances::OneQuadrotor;
 
 namespace {
 
@@ -79,9 +87,47 @@ void regains_after_a_jump_out_of_view() {
               (last.agent[1].position - last.target_position).head<2>().norm());
 }
 
+// Tilt of the body z axis from the world z axis [deg].
+double tilt_deg(const Vec4<double>& q) {
+  const double c = 1 - 2 * (q(1) * q(1) + q(2) * q(2));
+  return std::acos(std::clamp(c, -1.0, 1.0)) * 180 / M_PI;
+}
+
+void a_target_lost_for_good_does_not_bring_the_agent_down() {
+  constexpr double kDashAt = 4.0, kDashSpeed = 2.0, kDashFor = 3.0;  // [s], [m/s], [s]
+  Solo team(presets::thesis_quadrotor());
+  team.cameras[0] = cotrack_examples::pinhole_camera();
+  Scenario s;
+  s.duration = 25;
+  s.perception_start = 0.5;
+  s.target = TargetTrajectory::scripted([&](double t) {
+    const double d = kDashSpeed * std::clamp(t - kDashAt, 0.0, kDashFor);
+    return V3(d, 0.5 * d, 0);
+  });
+  s.agents = {cotrack_examples::free_agent(V3(0.3, 0.2, cotrack_examples::kHeight))};
+  const ConstantPosition nmpc_target{.noise_scale = cotrack_examples::kTargetNoise};
+  ClosedLoop<Solo, ConstantPosition, ConstantVelocity> loop(team, nmpc_target, ConstantVelocity{.noise_scale = 0.002},
+                                                            s, cotrack_examples::nmpc_settings(1));
+  double lowest = 1e9, steepest = 0, last_seen = 0, largest_trace = 0;
+  loop.run([&](const StepRecord& r) {
+    if (r.agent[0].in_view) last_seen = r.time;
+    lowest = std::min(lowest, r.agent[0].position.z());
+    steepest = std::max(steepest, tilt_deg(r.agent[0].attitude));
+    largest_trace = std::max(largest_trace, r.estimate_covariance.trace());
+  });
+  std::printf("lone quadrotor: target last seen at %.2f s, filter's largest tr P %.3g m^2; lowest %.2f m, "
+              "steepest tilt %.1f deg\n",
+              last_seen, largest_trace, lowest, steepest);
+  CHECK(last_seen < s.duration - 10);  // the scenario loses the target for good
+  CHECK(largest_trace > 1.0);          // and the estimate becomes very uncertain
+  CHECK(lowest > 1.0);
+  CHECK(steepest < 60);
+}
+
 }  // namespace
 
 int main() {
   regains_after_a_jump_out_of_view();
+  a_target_lost_for_good_does_not_bring_the_agent_down();
   return cotrack_test::report("target_recovery");
 }

@@ -20,6 +20,13 @@ struct NmpcSettings {
   /// table 6.1's position weight 0.01 [1/m²] and tr P ~ 1e-3 m², w ~ 1e2..1e3 makes
   /// the agents trade metres of reference error for better estimates.
   double perception_weight = 100.0;
+  /// tr P₀ [m²], the trace of the position block of the filter's covariance (node
+  /// 0), above which TraceP and DeterminantP weigh by w (limit / tr P₀)² instead
+  /// of w. Their gradient on the poses grows like P², so a target unseen for a
+  /// while would otherwise outweigh every reference term: a quadrotor tilts ever
+  /// harder towards the predicted target and falls (docs/target_recovery.md). The
+  /// scaling keeps that gradient at its size at tr P₀ = limit. ≤ 0: never scaled.
+  double perception_trace_limit = 0.02;
   double variance_guard = 1e-8;    ///< √x is continued linearly below this [m²]
   double information_floor = 1e-6; ///< εI added to the fused information for TraceR [1/m²]
   AvoidanceSettings avoidance{};
@@ -50,6 +57,7 @@ struct NmpcSettings {
     if (control_period > horizon) return "control_period must not exceed the horizon";
     if (sqp_iterations < 1) return "sqp_iterations must be at least 1";
     if (!(perception_weight >= 0) || !std::isfinite(perception_weight)) return "perception_weight must be >= 0";
+    if (!std::isfinite(perception_trace_limit)) return "perception_trace_limit must be finite";
     if (!(variance_guard > 0) || !std::isfinite(variance_guard)) return "variance_guard must be positive and finite";
     if (!(information_floor > 0) || !std::isfinite(information_floor))
       return "information_floor must be positive and finite";

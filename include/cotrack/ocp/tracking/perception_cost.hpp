@@ -60,13 +60,28 @@ Mat3<S> inverse3(const Mat3<S>& M) {
   return adj / det;
 }
 
+/// The weight of the covariance objectives (TraceP, DeterminantP): w, or
+/// w (limit / tr P₀)² once tr P₀, the trace of the position block of P at node 0,
+/// exceeds NmpcSettings::perception_trace_limit.
+template <class L>
+double covariance_objective_weight(const NmpcSettings& settings, const Workspace<L>& w) {
+  const double limit = settings.perception_trace_limit;
+  double trace = 0;
+  for (int i = 0; i < 3; ++i) trace += w.p[0](L::Covariance::diagonal_index(i));
+  if (!(limit > 0) || !(trace > limit)) return settings.perception_weight;
+  const double ratio = limit / trace;
+  return settings.perception_weight * ratio * ratio;
+}
+
 /// Writes node k's perception rows, starting at row row0 of the coupling
 /// storage. TraceR needs each agent's camera information at the node (AgentWork::info).
 template <class L>
 void perception_rows(const NmpcSettings& settings, Workspace<L>& w, int k, int row0) {
   using Covariance = typename L::Covariance;
   constexpr int dim = L::dim, np = L::np;
-  const double sw = std::sqrt(settings.perception_weight);
+  const double sw = std::sqrt(settings.perception == PerceptionObjective::TraceR
+                                  ? settings.perception_weight
+                                  : covariance_objective_weight(settings, w));
   switch (settings.perception) {
     case PerceptionObjective::None: break;
     case PerceptionObjective::TraceP: {
