@@ -99,6 +99,10 @@ struct Oracle {
   KalmanBucy<Target> kb;
   double h;
   const Setup<TeamT>& setup;
+  /// The covariance objective's weight: w, or w (limit / tr P₀)² when tr P₀, the
+  /// position block's trace at the plan's node 0, exceeds
+  /// NmpcSettings::perception_trace_limit (set by with_trace_limit).
+  double perception_weight = setup.settings.perception_weight;
   // Residual rows: reference (18 per agent), perception, agent pairs, obstacles.
   int pair_rows = K * (K - 1) / 2, obstacle_rows = K * setup.settings.max_obstacles;
   int rows = 18 * K + dim + pair_rows + obstacle_rows;
@@ -127,6 +131,15 @@ struct Oracle {
     return out;
   }
 
+  /// Applies NmpcSettings::perception_trace_limit to the weight, for a plan whose
+  /// node 0 has the packed covariance p0. Returns tr P₀.
+  double with_trace_limit(const Vec<double, np>& p0) {
+    const double trace = KalmanBucy<Target>::template unpack<double>(p0).template topLeftCorner<3, 3>().trace();
+    const double limit = setup.settings.perception_trace_limit;
+    if (limit > 0 && trace > limit) perception_weight *= (limit / trace) * (limit / trace);
+    return trace;
+  }
+
   /// r(z, u) at one node: every term of the objective but the input's.
   VectorXd residual(const Z& z, const U& u) const {
     VectorXd r = VectorXd::Zero(rows);
@@ -152,7 +165,7 @@ struct Oracle {
     });
     const auto P = KalmanBucy<Target>::template unpack<double>(Vec<double, np>(z.template tail<np>()));
     for (int i = 0; i < dim; ++i)
-      r(18 * K + i) = std::sqrt(setup.settings.perception_weight) * guarded_root(P(i, i), setup.settings.variance_guard);
+      r(18 * K + i) = std::sqrt(perception_weight) * guarded_root(P(i, i), setup.settings.variance_guard);
     const double sa = std::sqrt(setup.settings.avoidance.weight);
     int row = 18 * K + dim;
     TeamT::for_each_agent([&](auto I) {
@@ -337,6 +350,10 @@ void check_qp(const char* name, const typename Nmpc::TeamType& team, const typen
   CHECK(!result.bounds_relaxed);  // the oracle's bounds are the unrelaxed ones
 
   O oracle{nmpc.team(), KalmanBucy<typename Nmpc::TargetType>{target}, nmpc.interval(), guarded};
+  const double trace_p0 = oracle.with_trace_limit(ps[0]);
+  std::printf("%s: tr P0 of the plan %.3g m^2, perception weight %.3g of %.3g (trace limit %.3g m^2)\n", name,
+              trace_p0, oracle.perception_weight, guarded.settings.perception_weight,
+              guarded.settings.perception_trace_limit);
   typename O::Z dz0;
   dz0 << x - xs[0], KalmanBucy<typename Nmpc::TargetType>::pack(P) - ps[0];
   const typename O::Model m = oracle.model(xs, ps, us, dz0);
