@@ -36,23 +36,6 @@ using Eigen::VectorXd;
 
 std::string scratch_path;  // one file per fuzzing process
 
-/// Known finding (fuzz/findings/README.md): read_qp_file allocates what the
-/// header's n and m claim before it reads, so an 8-byte file claiming n = 65536
-/// asks for 32 GiB. Until the reader checks the file's length first, such
-/// headers are skipped here so that the run explores everything else; only
-/// claims beyond the input by more than 64 MiB are skipped, so truncated files
-/// of every plausible size are still read.
-bool header_claims_too_much(const std::uint8_t* data, std::size_t size) {
-  if (size < 8) return false;
-  const auto le32 = [&](int at) {
-    return static_cast<std::int32_t>(data[at] | (data[at + 1] << 8) | (data[at + 2] << 16) |
-                                     (static_cast<std::uint32_t>(data[at + 3]) << 24));
-  };
-  const double n = le32(0), m = le32(4);
-  const double claimed = 8.0 * (n * n + m * n + 3 * n + 2 * m);
-  return claimed > static_cast<double>(size) + 64.0 * (1 << 20);
-}
-
 bool bounded(double b) { return std::abs(b) < kQpInfinity; }
 
 /// Largest violation of lo ≤ v ≤ hi, relative to 1 + |v| and the row's scale.
@@ -150,7 +133,6 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  if (header_claims_too_much(data, size)) return 0;
   std::FILE* f = std::fopen(scratch_path.c_str(), "wb");
   FUZZ_CHECK(f != nullptr);
   FUZZ_CHECK(std::fwrite(data, 1, size, f) == size);

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <limits>
 #include <random>
 #include <string>
@@ -137,6 +138,24 @@ void test_bad_files() {
   for (int i = 0; i < 10; ++i) put_f64(b, 1.0);
   write_bytes(path, b);
   expect_error("truncated", "truncated");
+  // a header that claims far more than the file holds (n = m = 65536: 64 GiB
+  // of doubles, more than the machine's memory) is reported as truncated from
+  // the bytes present, without sizing anything from the claim first
+  for (const std::int32_t claimed_m : {0, 65536}) {
+    b.clear();
+    put_i32(b, 65536);
+    put_i32(b, claimed_m);
+    put_f64(b, 1.0);
+    write_bytes(path, b);
+    bool threw = false;
+    try {
+      expect_error("header claims too much", "found 16");
+    } catch (const std::exception& e) {
+      threw = true;
+      std::printf("read_qp_file threw on a header claiming more than the file holds: %s\n", e.what());
+    }
+    CHECK(!threw);
+  }
   // a complete file plus trailing junk
   CHECK(cotrack::write_qp_file(path, before).ok());
   std::vector<unsigned char> full = read_bytes(path);

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -87,11 +88,20 @@ inline QpIoResult read_qp_file(const std::string& path, QpProblem& qp) {
     return {"'" + path + "': implausible sizes n = " + std::to_string(n) + ", m = " + std::to_string(m)};
   const std::size_t count = static_cast<std::size_t>(n) * n + static_cast<std::size_t>(m) * n +
                             3 * static_cast<std::size_t>(n) + 2 * static_cast<std::size_t>(m);
-  std::vector<unsigned char> bytes(count * 8);
-  const std::size_t got = std::fread(bytes.data(), 1, bytes.size(), file.f);
-  if (got != bytes.size())
-    return {"'" + path + "': truncated: expected " + std::to_string(bytes.size() + 8) + " bytes for n = " +
-            std::to_string(n) + ", m = " + std::to_string(m) + ", found " + std::to_string(got + 8)};
+  // The header alone must not decide the allocation (a corrupt 8-byte file may
+  // claim n = 65536, 32 GiB): the data are read in chunks, so memory follows
+  // the bytes actually present, and the matrices are sized only once all are.
+  const std::size_t expected = count * 8;
+  std::vector<unsigned char> bytes;
+  constexpr std::size_t kChunk = std::size_t{1} << 20;
+  while (bytes.size() < expected) {
+    const std::size_t have = bytes.size(), want = std::min(kChunk, expected - have);
+    bytes.resize(have + want);
+    const std::size_t got = std::fread(bytes.data() + have, 1, want, file.f);
+    if (got != want)
+      return {"'" + path + "': truncated: expected " + std::to_string(expected + 8) + " bytes for n = " +
+              std::to_string(n) + ", m = " + std::to_string(m) + ", found " + std::to_string(have + got + 8)};
+  }
   unsigned char extra;
   if (std::fread(&extra, 1, 1, file.f) != 0)
     return {"'" + path + "': trailing bytes after the data for n = " + std::to_string(n) + ", m = " + std::to_string(m)};
