@@ -4,13 +4,13 @@
 // the data, independently of the solver's own residuals:
 // - Solved: a finite solution and multipliers whose KKT residuals (stationarity,
 //   bounds and rows, multiplier signs, complementarity; relative to the data's
-//   scale) are at most 1e-6, unless extreme_scale() (a known finding);
+//   scale) are at most 1e-6, unless extreme_scale() (a known finding), and
+//   never with a lower side at +∞ or an upper side at -∞ (no x meets it);
 // - Infeasible: no feasibility witness exists among the box projections of 0
 //   and of the returned iterate (a witness that meets every row exactly
 //   would prove the report wrong);
 // - InvalidInput never follows a successful parse (the reader already
-//   refused what the solver refuses), except for the known finding of
-//   infinite_side_refused() below.
+//   refused what the solver refuses).
 #include <cotrack/solve/active_set_qp.hpp>
 #include <cotrack/solve/qp_io.hpp>
 
@@ -82,8 +82,15 @@ double kkt_residual(const QpProblem& qp, const VectorXd& x, const VectorXd& zb, 
   return worst;
 }
 
+/// True if a lower side is at +∞ or an upper side at -∞: no x meets it.
+bool side_at_wrong_infinity(const QpProblem& qp) {
+  return (qp.lb.array() >= kQpInfinity).any() || (qp.ub.array() <= -kQpInfinity).any() ||
+         (qp.lbA.array() >= kQpInfinity).any() || (qp.ubA.array() <= -kQpInfinity).any();
+}
+
 /// True if `x` projected onto the box meets every bound and row exactly.
 bool feasible_witness(const QpProblem& qp, VectorXd x) {
+  if (side_at_wrong_infinity(qp)) return false;
   for (int i = 0; i < qp.num_variables(); ++i) {
     if (bounded(qp.lb(i)) && bounded(qp.ub(i)) && qp.lb(i) > qp.ub(i)) return false;
     if (!std::isfinite(x(i))) x(i) = 0;
@@ -96,15 +103,6 @@ bool feasible_witness(const QpProblem& qp, VectorXd x) {
       return false;
   }
   return true;
-}
-
-/// Known finding (fuzz/findings/README.md): the reader accepts an upper bound
-/// at or below -1e20 (or a lower bound at or above +1e20), which the solver
-/// refuses as InvalidInput, though its documentation names only sizes, NaN/inf
-/// data and NaN bounds for that status, and lb > ub as Infeasible.
-bool infinite_side_refused(const QpProblem& qp) {
-  return (qp.lb.array() >= kQpInfinity).any() || (qp.ub.array() <= -kQpInfinity).any() ||
-         (qp.lbA.array() >= kQpInfinity).any() || (qp.ubA.array() <= -kQpInfinity).any();
 }
 
 /// Known finding (fuzz/findings/README.md): with coefficients spanning hundreds
@@ -149,10 +147,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   ActiveSetQp<> solver(n, m);
   const QpInfo info = solver.solve(qp.H, qp.g, qp.A, qp.lb, qp.ub, qp.lbA, qp.ubA);
-  FUZZ_CHECK(info.status != QpStatus::InvalidInput || infinite_side_refused(qp));
+  FUZZ_CHECK(info.status != QpStatus::InvalidInput);
   if (info.status == QpStatus::Solved) {
     const VectorXd x = solver.solution(), zb = solver.bound_multipliers(), zr = solver.row_multipliers().head(m);
     FUZZ_CHECK(x.allFinite() && zb.allFinite() && zr.allFinite());
+    FUZZ_CHECK(!side_at_wrong_infinity(qp));
     if (extreme_scale(qp)) return 0;
     const double residual = kkt_residual(qp, x, zb, zr);
     if (!(residual <= 1e-6))

@@ -516,6 +516,23 @@ void test_infeasible() {
     ActiveSetQp<> s(3, 2);
     CHECK(solve(s, p).status == QpStatus::Infeasible);
   }
+  {  // a side at the wrong infinity excludes every x ("x ≤ -∞" is not "no
+     // bound"; fuzz/findings: an upper bound of -2.7e67): Infeasible with a zero
+     // certificate, as for crossing bounds, and not InvalidInput
+    ActiveSetQp<> s(3, 2);
+    for (int c = 0; c < 4; ++c) {
+      QpProblem p = box_problem();
+      if (c == 0) p.ub(0) = -2.7e67;
+      if (c == 1) p.lb(2) = 1e20;
+      if (c == 2) p.ubA(1) = -kInf;
+      if (c == 3) p.lbA(0) = kInf;
+      const QpInfo info = solve(s, p);
+      CHECK(info.status == QpStatus::Infeasible);
+      CHECK(s.infeasibility_certificate().isZero(0.0));
+    }
+    const QpProblem ok = box_problem();
+    check_solution(s, ok, solve(s, ok));
+  }
   {  // rows conflict with the box: x0 + x1 ≥ 3 but x ≤ 1
     QpProblem p = box_problem();
     p.lbA(0) = 3.0;

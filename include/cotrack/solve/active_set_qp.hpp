@@ -114,7 +114,8 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
   /// Solves the QP with new H and A (copied: the arguments need not outlive the
   /// call). H is symmetric and only its lower triangle is read (the strict upper
   /// triangle may hold anything). ±kQpInfinity or ±inf mean no bound;
-  /// lb = ub and lbA = ubA are equalities, lb > ub gives Infeasible. Warm-starts
+  /// lb = ub and lbA = ubA are equalities; lb > ub, a lower bound at +∞ or an
+  /// upper bound at -∞ (beyond ∓kQpInfinity) gives Infeasible. Warm-starts
   /// from the working set left by the previous solve (or given with
   /// set_working_set), with its multipliers as the dual start; cold on the first
   /// call and after reset(). Cost: one Cholesky factorisation, then per
@@ -225,7 +226,8 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
   /// the lower side, with Σ_k y_k c_k = 0 (to rounding) and Σ_{y_k>0} y_k ub_k +
   /// Σ_{y_k<0} y_k lb_k < 0, checked by the solver before it said Infeasible
   /// (docs/qp.md). Zero after any other status, and when the infeasibility is
-  /// lb_k > ub_k for one constraint k (crossing bounds prove it alone).
+  /// lb_k > ub_k for one constraint k, or a side at the wrong infinity
+  /// (lb_k ≥ kQpInfinity, ub_k ≤ -kQpInfinity): those bounds prove it alone.
   const CertificateVector& infeasibility_certificate() const noexcept { return this->cert_; }
 
  private:
@@ -317,11 +319,13 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
     hi_.head(n_) = ub;
     lo_.tail(m_) = lbA;
     hi_.tail(m_) = ubA;
+    // A lower bound at +∞ (≥ kQpInfinity) or an upper bound at -∞ excludes
+    // every x, as crossing bounds do: Infeasible, proved by that side alone.
     bool infeasible = false;
     for (int k = 0; k < n_ + m_; ++k) {
       const double lo = lo_(k), hi = hi_(k);
-      if (std::isnan(lo) || std::isnan(hi) || lo >= kQpInfinity || hi <= -kQpInfinity) return QpStatus::InvalidInput;
-      if (lo > hi) infeasible = true;
+      if (std::isnan(lo) || std::isnan(hi)) return QpStatus::InvalidInput;
+      if (lo > hi || lo >= kQpInfinity || hi <= -kQpInfinity) infeasible = true;
     }
     // NaN or inf in A shows up in A x₀; only then is A scanned
     if (!unconstrained_minimizer()) return a_.allFinite() ? QpStatus::NumericalFailure : QpStatus::InvalidInput;
@@ -392,8 +396,9 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
     this->set_noise_thresholds(std::max(x0_.cwiseAbs().maxCoeff(), x_.cwiseAbs().maxCoeff()));
   }
 
-  // Early exit on bad data: lb > ub (Infeasible, solution() = x₀, the crossed
-  // bounds being their own certificate) or invalid input (working set
+  // Early exit on bad data: lb > ub or a side at the wrong infinity
+  // (Infeasible, solution() = x₀, those bounds being their own certificate)
+  // or invalid input (working set
   // dropped, solution() unchanged).
   QpInfo fail(QpStatus status) noexcept {
     QpInfo info;

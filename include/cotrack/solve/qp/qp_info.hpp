@@ -8,7 +8,7 @@ namespace cotrack {
 enum class QpStatus {
   Solved,            ///< KKT conditions hold within the tolerances.
   MaxIterations,     ///< Iteration cap reached; solution() is the last dual iterate.
-  Infeasible,        ///< The constraints admit no x (incl. lb > ub); solution() is the last iterate.
+  Infeasible,        ///< The constraints admit no x (incl. lb > ub, lb = +∞, ub = -∞); solution() is the last iterate.
   NumericalFailure,  ///< H is indefinite even after regularisation, or the data produce NaN.
   InvalidInput,      ///< Wrong sizes, NaN/inf in H, g or A, NaN bounds, or no matrices to reuse.
 };
