@@ -4,8 +4,8 @@
 // the data, independently of the solver's own residuals:
 // - Solved: a finite solution and multipliers whose KKT residuals (stationarity,
 //   bounds and rows, multiplier signs, complementarity; relative to the data's
-//   scale) are at most 1e-6, unless extreme_scale() (a known finding), and
-//   never with a lower side at +∞ or an upper side at -∞ (no x meets it);
+//   scale) are at most 1e-6, and never with a lower side at +∞ or an upper
+//   side at -∞ (no x meets it);
 // - Infeasible: no feasibility witness exists among the box projections of 0
 //   and of the returned iterate (a witness that meets every row exactly
 //   would prove the report wrong);
@@ -105,24 +105,6 @@ bool feasible_witness(const QpProblem& qp, VectorXd x) {
   return true;
 }
 
-/// Known finding (fuzz/findings/README.md): with coefficients spanning hundreds
-/// of decades (one row entry -5e303 beside entries of 1e-309) the solver
-/// reported Solved while another row was violated by 2.4 relative units. The
-/// KKT check is skipped for data beyond [1e-100, 1e100] in magnitude.
-bool extreme_scale(const QpProblem& qp) {
-  const auto outside = [](const Eigen::MatrixXd& M, bool bounds) {
-    for (Eigen::Index i = 0; i < M.size(); ++i) {
-      const double a = std::abs(M.data()[i]);
-      if (bounds && a >= kQpInfinity) continue;
-      if (a > 1e100 || (a != 0 && a < 1e-100)) return true;
-    }
-    return false;
-  };
-  return outside(qp.H, false) || outside(qp.g, false) || outside(qp.A, false) || outside(qp.lb, true) ||
-         outside(qp.ub, true) || outside(qp.lbA, true) || outside(qp.ubA, true);
-}
-
-
 }  // namespace
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
@@ -152,7 +134,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const VectorXd x = solver.solution(), zb = solver.bound_multipliers(), zr = solver.row_multipliers().head(m);
     FUZZ_CHECK(x.allFinite() && zb.allFinite() && zr.allFinite());
     FUZZ_CHECK(!side_at_wrong_infinity(qp));
-    if (extreme_scale(qp)) return 0;
     const double residual = kkt_residual(qp, x, zb, zr);
     if (!(residual <= 1e-6))
       std::fprintf(stderr,

@@ -727,6 +727,9 @@ void test_invalid_input() {
   QpSettings cap;
   cap.max_iterations = -1;
   CHECK(cap.validate() != nullptr);
+  QpSettings acceptance;
+  acceptance.acceptance_tolerance = 0.0;
+  CHECK(acceptance.validate() != nullptr);
   CHECK(QpSettings{}.validate() == nullptr);
 
   QpProblem p = box_problem();

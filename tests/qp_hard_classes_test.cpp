@@ -536,6 +536,73 @@ void test_isolated_large_weight() {
   CHECK(certificate_proves_infeasible(out_of_reach, s.infeasibility_certificate()));
 }
 
+// Largest violation of a bound or row in the units of x: (c_kᵀx - b_k) /
+// ‖c_k‖∞, how far x is from meeting it. Unlike kkt_residuals' primal
+// residual this does not depend on how the row's terms compare with each
+// other, so it stays meaningful when one entry of a row is 1e300 times the rest.
+double distance_violation(const QpProblem& p, const VectorXd& x) {
+  double worst = 0.0;
+  const auto side = [&](double v, double lo, double hi, double scale) {
+    if (finite(hi)) worst = std::max(worst, (v - hi) / scale);
+    if (finite(lo)) worst = std::max(worst, (lo - v) / scale);
+  };
+  for (int i = 0; i < p.num_variables(); ++i) side(x(i), p.lb(i), p.ub(i), 1.0);
+  for (int k = 0; k < p.num_constraints(); ++k)
+    side(p.A.row(k).dot(x), p.lbA(k), p.ubA(k), std::max(1e-300, p.A.row(k).cwiseAbs().maxCoeff()));
+  return worst;
+}
+
+// Two inputs of qp_file_fuzzer (fuzz/findings/README.md), both grown from the
+// reference QPs' cumulative-sum rows. In the first, di_nu8.qp with six entries
+// of A changed to values from 1e-309 to -5.5e303, row 148 holds -5.5e303 and
+// row 156, unchanged, was formed in the pricing as row 148's value plus their
+// difference: the huge terms cancelled, and the solver reported Solved with
+// row 156 violated by 2.4 relative units. It must be Solved, to a distance
+// violation of 1e-8 and the oracle's stationarity, sign and complementarity
+// residuals of 1e-6. The second (160 variables, x = 0 meets every
+// constraint) was reported Infeasible, then NumericalFailure, through the
+// same cancellation; its rows also hold entries near 1e306, whose transformed
+// normals overflow, so that the pricing cannot see their violation: it must
+// never be reported Infeasible, nor Solved unless the oracle agrees. Last,
+// the final check must refuse what it cannot vouch for: with
+// acceptance_tolerance below the result's own rounding, the first solve is a
+// NumericalFailure.
+void test_fuzzed_extreme_scale() {
+  const auto holds = [](const QpProblem& p, const ActiveSetQp<>& s) {
+    const Residuals r = kkt_residuals(p, s.solution(), s.bound_multipliers(), s.row_multipliers());
+    const double distance = distance_violation(p, s.solution());
+    std::printf("  KKT stat %.1e dual %.1e comp %.1e, distance violation %.1e\n", r.stationarity, r.dual,
+                r.complementarity, distance);
+    return distance <= 1e-8 && std::max({r.stationarity, r.dual, r.complementarity}) <= kKktTolerance;
+  };
+  QpProblem p;
+  CHECK(cotrack::read_qp_file(data_dir() + "fuzz_solved_with_violated_row.qp", p).ok());
+  if (p.num_variables() == 160) {
+    ActiveSetQp<> s(p.num_variables(), p.num_constraints());
+    const QpInfo info = s.solve(p.H, p.g, p.A, p.lb, p.ub, p.lbA, p.ubA);
+    std::printf("fuzz_solved_with_violated_row: %s, relative residual %.1e\n", to_string(info.status),
+                info.relative_residual);
+    CHECK(info.status == QpStatus::Solved);
+    CHECK(holds(p, s));
+    CHECK(info.relative_residual > 0.0 && info.relative_residual <= kKktTolerance);
+    QpSettings strict;
+    strict.acceptance_tolerance = 0.5 * info.relative_residual;
+    ActiveSetQp<> t(p.num_variables(), p.num_constraints(), strict);
+    CHECK(t.solve(p.H, p.g, p.A, p.lb, p.ub, p.lbA, p.ubA).status == QpStatus::NumericalFailure);
+  }
+  QpProblem q;
+  CHECK(cotrack::read_qp_file(data_dir() + "fuzz_false_infeasible_160_variables.qp", q).ok());
+  if (q.num_variables() == 160) {
+    ActiveSetQp<> s(q.num_variables(), q.num_constraints());
+    const QpInfo info = s.solve(q.H, q.g, q.A, q.lb, q.ub, q.lbA, q.ubA);
+    std::printf("fuzz_false_infeasible_160_variables: %s, relative residual %.1e\n", to_string(info.status),
+                info.relative_residual);
+    CHECK(info.status != QpStatus::Infeasible);
+    CHECK(distance_violation(q, VectorXd::Zero(160)) <= 0.0);  // x = 0 is feasible
+    if (info.status == QpStatus::Solved) CHECK(holds(q, s));
+  }
+}
+
 // The new paths allocate nothing: a singular LP-like solve (proximal
 // iterations) and an infeasible one (certificate check).
 void test_no_allocation() {
@@ -563,10 +630,11 @@ int main() {
   test_simple_certificates();
   test_no_allocation();
   test_isolated_large_weight();
+  test_fuzzed_extreme_scale();
   Tally total;
   run_class("lp_like", lp_like, 1000, 60, 53, 0, total);
   run_class("parallel_rows", parallel_rows, 2000, 60, 25, 1, total);
-  run_class("scaled", scaled, 3000, 60, 44, 1, total);
+  run_class("scaled", scaled, 3000, 60, 44, 0, total);
   run_class("infeasible", infeasible, 4000, 60, 0, 0, total);
   std::printf("all classes    %3d problems: %3d solved to KKT %.0e, %2d solved less accurately, %3d infeasible "
               "certified, %2d capped, %2d numerical failures, %d feasible reported infeasible\n",

@@ -129,7 +129,7 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
     const QpStatus data = load_vectors(g, lb, ub, lbA, ubA);
     if (data != QpStatus::Solved) return fail(data);
     rebuild_working_set();
-    return run_proximal();
+    return run_checked();
   }
 
   /// Preparation phase of a real-time iteration: takes new H and A, factorises
@@ -183,7 +183,7 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
     } else {
       refresh_working_set();
     }
-    return run_proximal();
+    return run_checked();
   }
 
   /// Forgets the working set: the next solve starts cold.
@@ -330,6 +330,16 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
     // NaN or inf in A shows up in A x₀; only then is A scanned
     if (!unconstrained_minimizer()) return a_.allFinite() ? QpStatus::NumericalFailure : QpStatus::InvalidInput;
     return infeasible ? QpStatus::Infeasible : QpStatus::Solved;
+  }
+
+  // run_proximal() and the final check: Solved only if the result's relative
+  // KKT residual, computed in the original data, is within
+  // acceptance_tolerance (O(n² + non-zeros of A), once).
+  QpInfo run_checked() noexcept {
+    QpInfo info = run_proximal();
+    if (info.status == QpStatus::Solved && !(info.relative_residual <= settings_.acceptance_tolerance))
+      info.status = QpStatus::NumericalFailure;
+    return info;
   }
 
   // run(), then for a regularised (nearly singular) H the proximal-point

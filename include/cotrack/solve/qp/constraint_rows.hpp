@@ -29,6 +29,7 @@ class QpConstraintRows {
   using MatMN = typename Types::MatMN;
   using IndexMatMN = typename Types::IndexMatMN;
   using RowInts = typename Types::RowInts;
+  using RowVector = typename Types::RowVector;
   using TotalVector = typename Types::TotalVector;
   using IndexVector = typename Types::IndexVector;
 
@@ -54,6 +55,7 @@ class QpConstraintRows {
         base_(m),
         dnnz_(m),
         dot_cost_(m),
+        chain_scale_(m),
         first_row_(n) {
     a_.setZero();
     avals_.setZero();
@@ -72,6 +74,7 @@ class QpConstraintRows {
     base_.setConstant(-1);
     dnnz_.setZero();
     dot_cost_.setZero();
+    chain_scale_.setZero();
     first_row_.setConstant(-1);
   }
 
@@ -123,10 +126,16 @@ class QpConstraintRows {
       covered += last - first;
       any_sparse = any_sparse || sparse_(r);
       base_(r) = -1;
+      chain_scale_(r) = scale_(n_ + r);
       if (nnz == 0) continue;
       const int p = first_row_(first);
       first_row_(first) = r;
-      if (p < 0) continue;
+      // A difference from p is kept only if no row on p's chain has a
+      // coefficient beyond twice this row's largest: out[r] = out[p] + (a_r -
+      // a_p) x then rounds like the direct product (times the chain's length),
+      // while a base row's huge entries that a_r lacks would cancel in it and
+      // leave garbage (a fuzzed row with -5e303 beside rows of 0.05).
+      if (p < 0 || chain_scale_(p) > 2.0 * s) continue;
       const double* prow = a_.row(p).data();
       const int lo = std::min(first, rstart_(p)), hi = std::max(last, rend_(p));
       double* dv = dvals_.row(r).data();
@@ -141,6 +150,7 @@ class QpConstraintRows {
       if (2 * d <= nnz) {
         base_(r) = p;
         dnnz_(r) = d;
+        chain_scale_(r) = std::max(s, chain_scale_(p));
       }
     }
     for (int r = 0; r < m_; ++r) chain_cost_ += base_(r) >= 0 ? dnnz_(r) : dot_cost_(r);
@@ -174,6 +184,21 @@ class QpConstraintRows {
     }
     const int s = rstart_(r);
     return dot1(y + s, a_.row(r).data() + s, rend_(r) - s);
+  }
+
+  // Σ_j |a_rj y_j| over the row's non-zeros: the size of the terms whose
+  // rounding a_rᵀy carries.
+  double row_abs_dot(int r, const double* y) const noexcept {
+    double sum = 0.0;
+    if (sparse_(r)) {
+      const double* v = avals_.row(r).data();
+      const int* idx = aidx_.row(r).data();
+      for (int t = 0, nnz = annz_(r); t < nnz; ++t) sum += std::abs(v[t] * y[idx[t]]);
+      return sum;
+    }
+    const double* a = a_.row(r).data();
+    for (int j = rstart_(r), e = rend_(r); j < e; ++j) sum += std::abs(a[j] * y[j]);
+    return sum;
   }
 
   // c_kᵀ y for constraint k (a unit vector for a bound).
@@ -226,6 +251,7 @@ class QpConstraintRows {
   RowInts annz_, sparse_;    // non-zeros; 1: use the packed form
   RowInts base_, dnnz_;      // earlier row r differs from (-1: none)
   RowInts dot_cost_;         // cost estimate of a_rᵀy
+  RowVector chain_scale_;    // largest |coefficient| over a row and its chain of base rows
   long chain_cost_ = 0;      // cost estimate of all of A y through row_values
   IndexVector first_row_;    // scan_rows scratch: last row with a given first column
   bool dense_rows_ = false;  // products with A as one dense matrix-vector product

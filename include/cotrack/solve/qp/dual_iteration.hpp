@@ -43,6 +43,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
   using Vector = typename Types::Vector;
   using TotalVector = typename Types::TotalVector;
   using Base::a_;
+  using Base::base_;
   using Base::cached_;
   using Base::cand_;
   using Base::cand_lam_;
@@ -50,6 +51,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
   using Base::cert_;
   using Base::certificate_from_dependence;
   using Base::certificate_from_zero_row;
+  using Base::dense_rows_;
   using Base::ensure_inverse;
   using Base::ensure_normal;
   using Base::finite_bound;
@@ -68,6 +70,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
   using Base::rend_;
   using Base::row_values;
   using Base::rstart_;
+  using Base::scale_;
   using Base::settings_;
   using Base::state_;
   using Base::thresh_;
@@ -259,32 +262,74 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
     }
     work_.noalias() = h_.template selfadjointView<Eigen::Lower>() * x_;
     info.objective = 0.5 * x_.dot(work_) + g_.dot(x_);
-    work_ += g_ + zb_;
+    const auto inf_norm = [](const auto& v) { return v.size() > 0 ? v.cwiseAbs().maxCoeff() : 0.0; };
+    const double scale_hx = inf_norm(work_), scale_g = inf_norm(g_), scale_zb = inf_norm(zb_);
     // Aᵀ z_A over the working set's rows only (every other z_A is zero), each over
-    // its non-zero profile, instead of a pass over all of A.
+    // its non-zero profile, instead of a pass over all of A; into lamstar_,
+    // free once the iteration has ended.
+    auto atz = lamstar_.head(n_);
+    atz.setZero();
     for (int j = 0; j < q_; ++j) {
       const int r = ws_(j) - n_;
       if (r < 0) continue;
       const int s = rstart_(r);
-      axpy1(work_.data() + s, a_.row(r).data() + s, zr_(r), rend_(r) - s);
+      axpy1(atz.data() + s, a_.row(r).data() + s, zr_(r), rend_(r) - s);
     }
-    info.stationarity_residual = work_.cwiseAbs().maxCoeff();
-    double primal = 0.0, dual = 0.0, comp = 0.0;
+    const double scale_atz = inf_norm(atz);
+    work_ += g_ + zb_ + atz;
+    info.stationarity_residual = inf_norm(work_);
+    // The rows that the pricing formed from a base row's value (scan_rows)
+    // carry that recursion's rounding: with no row on a chain beyond twice
+    // the row's largest coefficient s_r, about 4u·s_r·‖x‖∞ per step, at most
+    // m steps. Where that could reach a hundredth of acceptance_tolerance
+    // (large x, e.g. a proximal subproblem's), they are formed once more as
+    // direct products, O(their non-zeros); else the check costs O(n + m)
+    // beyond H x.
+    const double x_norm = inf_norm(x_);
+    if (!dense_rows_ && 4.0 * std::numeric_limits<double>::epsilon() * m_ * x_norm >
+                            1e-2 * settings_.acceptance_tolerance)
+      for (int r = 0; r < m_; ++r)
+        if (base_(r) >= 0) v_(n_ + r) = this->row_dot(r, x_.data());
+    // Absolute residuals (QpInfo) and the worst relative one, each against the
+    // scale of its terms: a violation or complementarity gap of constraint k
+    // against ‖c_k‖∞ + Σ_j |c_kj x_j| + |b_k| (what rounding c_kᵀx - b_k can
+    // lose; formed only where that residual is not zero), a multiplier on an
+    // absent side against 1 + the largest one, the stationarity residual
+    // against 1 + the largest of its terms.
+    const double z_scale = 1.0 + std::max(scale_zb, inf_norm(zr_));
+    const auto size = [&](int k, double b) {
+      const double terms = k < n_ ? std::abs(x_(k)) : this->row_abs_dot(k - n_, x_.data());
+      return scale_(k) + terms + std::abs(b);
+    };
+    double primal = 0.0, dual = 0.0, comp = 0.0, relative = 0.0;
     for (int k = 0; k < n_ + m_; ++k) {
       const double v = v_(k), lo = lo_(k), hi = hi_(k);
-      primal = std::max(primal, std::max(v - hi, lo - v));
+      if (!std::isfinite(v)) relative = std::numeric_limits<double>::infinity();  // overflow in A x
+      if (finite_bound(hi) && v > hi) {
+        primal = std::max(primal, v - hi);
+        relative = std::max(relative, (v - hi) / size(k, hi));
+      }
+      if (finite_bound(lo) && v < lo) {
+        primal = std::max(primal, lo - v);
+        relative = std::max(relative, (lo - v) / size(k, lo));
+      }
       const double z = k < n_ ? zb_(k) : zr_(k - n_);
-      if (z > 0.0) {
-        if (!finite_bound(hi)) dual = std::max(dual, z);
-        else comp = std::max(comp, z * std::abs(hi - v));
-      } else if (z < 0.0) {
-        if (!finite_bound(lo)) dual = std::max(dual, -z);
-        else comp = std::max(comp, -z * std::abs(v - lo));
+      if (z == 0.0) continue;
+      const double b = z > 0.0 ? hi : lo;
+      if (!finite_bound(b)) {
+        dual = std::max(dual, std::abs(z));
+        relative = std::max(relative, std::abs(z) / z_scale);
+      } else if (v != b) {
+        const double gap = std::abs(z * (b - v));
+        comp = std::max(comp, gap);
+        relative = std::max(relative, gap / (z_scale * size(k, b)));
       }
     }
     info.primal_residual = primal;
     info.dual_residual = dual;
     info.complementarity_residual = comp;
+    info.relative_residual =
+        std::max(relative, info.stationarity_residual / (1.0 + scale_hx + scale_g + scale_zb + scale_atz));
     if (status == QpStatus::Solved && !(x_.allFinite() && std::isfinite(info.objective)))
       info.status = QpStatus::NumericalFailure;
     return info;

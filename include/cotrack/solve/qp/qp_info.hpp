@@ -6,10 +6,11 @@ namespace cotrack {
 
 /// Outcome of a solve.
 enum class QpStatus {
-  Solved,            ///< KKT conditions hold within the tolerances.
+  Solved,            ///< KKT conditions hold within the tolerances (checked: QpInfo::relative_residual).
   MaxIterations,     ///< Iteration cap reached; solution() is the last dual iterate.
   Infeasible,        ///< The constraints admit no x (incl. lb > ub, lb = +∞, ub = -∞); solution() is the last iterate.
-  NumericalFailure,  ///< H is indefinite even after regularisation, or the data produce NaN.
+  NumericalFailure,  ///< H indefinite even after regularisation, NaN from the data, an uncertified
+                     ///< infeasibility, or a result that failed the final KKT check.
   InvalidInput,      ///< Wrong sizes, NaN/inf in H, g or A, NaN bounds, or no matrices to reuse.
 };
 
@@ -35,6 +36,9 @@ struct QpInfo {
   double primal_residual = 0.0;           ///< largest bound or row violation (constraint units)
   double dual_residual = 0.0;             ///< largest wrong-signed multiplier
   double complementarity_residual = 0.0;  ///< largest |z_k| · distance of c_kᵀx to its active bound
+  /// The worst of the four, each relative to the scale of its terms (docs/qp.md);
+  /// Solved only if at most QpSettings::acceptance_tolerance.
+  double relative_residual = 0.0;
   int active_bounds = 0;                  ///< simple bounds in the final working set
   int active_rows = 0;                    ///< general rows in the final working set
 };

@@ -50,6 +50,12 @@ struct QpSettings {
   /// Most proximal-point re-solves for a (nearly) singular H; if they do not
   /// settle, the status is MaxIterations with the last iterate. Default 500.
   int max_proximal_iterations = 500;
+  /// The final check of a solve: its result is Solved only if every KKT
+  /// residual, relative to the scale of its terms (QpInfo::relative_residual),
+  /// is at most this; else the status is NumericalFailure. A safeguard, far
+  /// above what the iteration's own tolerances leave: it catches results that
+  /// rounding has spoilt (data spanning hundreds of decades). Default 1e-6.
+  double acceptance_tolerance = 1e-6;
   /// Relative Cholesky pivot size below which H counts as singular. Default 1e-13.
   double pivot_tolerance = 1e-13;
   /// A new constraint whose unit normal (in the transformed space) has squared
@@ -71,6 +77,8 @@ struct QpSettings {
       return "QpSettings: proximal_pivot_ratio must lie in [0, 1)";
     if (!(proximal_tolerance > 0.0) || !std::isfinite(proximal_tolerance))
       return "QpSettings: proximal_tolerance must be positive and finite";
+    if (!(acceptance_tolerance > 0.0) || !std::isfinite(acceptance_tolerance))
+      return "QpSettings: acceptance_tolerance must be positive and finite";
     if (!(pivot_tolerance > 0.0) || !(pivot_tolerance < 1.0))
       return "QpSettings: pivot_tolerance must lie in (0, 1)";
     if (!(singular_tolerance > 0.0) || !(singular_tolerance < 1.0))
