@@ -75,7 +75,9 @@ double kkt_residual(const QpProblem& qp, const VectorXd& x, const VectorXd& zb, 
     report("bound", i);
   }
   for (int k = 0; k < qp.num_constraints(); ++k) {
-    const double scale = std::max(1e-300, qp.A.row(k).cwiseAbs().maxCoeff());
+    // QpSettings::primal_tolerance: a row's tolerance scales with its largest
+    // coefficient, a zero row's (its value is 0 for every x) is 1, as a bound's
+    const double largest = qp.A.row(k).cwiseAbs().maxCoeff(), scale = largest > 0 ? largest : 1.0;
     side(qp.A.row(k).dot(x), qp.lbA(k), qp.ubA(k), zr(k), scale);
     report("row", k);
   }

@@ -359,11 +359,13 @@ struct Tally {
 // the oracle's 1e-6 is compared with `min_solved`, and how many Solved results
 // miss it with `max_inaccurate`: the counts measured when these classes were
 // written (the others end in NumericalFailure or MaxIterations, reported,
-// never a claim). The two known inaccurate results (scaled, seed 3019: primal
-// 6.4e-5 relative; parallel_rows, seed 2052: primal 1.5e-6, a NumericalFailure
-// before the near-singularity test went per column) come from the proximal
-// subproblems' rounding allowance in the pricing (their unconstrained
-// minimiser is ‖g‖/ε ≈ 1e11 away there); no Solved result may miss 1e-4.
+// never a claim). The one known inaccurate result (parallel_rows, seed 2052:
+// primal 1.5e-6 by this oracle, within the solver's own final check) comes
+// from the proximal subproblems' rounding allowance in the pricing (their
+// unconstrained minimiser is ‖g‖/ε ≈ 1e11 away there); scaled, seed 3019
+// (primal 6.4e-5) was the other, until the final check (QpSettings::
+// acceptance_tolerance) turned it into a NumericalFailure. No Solved result
+// may miss 1e-4.
 void run_class(const char* name, Generated (*make)(unsigned), unsigned first, int count, int min_solved,
                int max_inaccurate, Tally& total) {
   Tally t;
