@@ -138,9 +138,10 @@ void test_bad_files() {
   for (int i = 0; i < 10; ++i) put_f64(b, 1.0);
   write_bytes(path, b);
   expect_error("truncated", "truncated");
-  // a header that claims far more than the file holds (n = m = 65536: 64 GiB
-  // of doubles, more than the machine's memory) is reported as truncated from
-  // the bytes present, without sizing anything from the claim first
+  // a header that claims far more than the file holds (n = 65536: 32 GiB of
+  // doubles with m = 0, 64 GiB with m = 65536, beyond a test machine's memory,
+  // so that sizing a buffer from the claim throws) is reported as truncated
+  // from the bytes present
   for (const std::int32_t claimed_m : {0, 65536}) {
     b.clear();
     put_i32(b, 65536);

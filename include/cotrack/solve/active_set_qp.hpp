@@ -333,8 +333,8 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
   }
 
   // run_proximal() and the final check: Solved only if the result's relative
-  // KKT residual, computed in the original data, is within
-  // acceptance_tolerance (O(n² + non-zeros of A), once).
+  // KKT residual (QpDualIteration::finish, in the original data) is within
+  // acceptance_tolerance.
   QpInfo run_checked() noexcept {
     QpInfo info = run_proximal();
     if (info.status == QpStatus::Solved && !(info.relative_residual <= settings_.acceptance_tolerance))
@@ -408,8 +408,7 @@ class ActiveSetQp : private detail::QpDualIteration<NV, NC> {
 
   // Early exit on bad data: lb > ub or a side at the wrong infinity
   // (Infeasible, solution() = x₀, those bounds being their own certificate)
-  // or invalid input (working set
-  // dropped, solution() unchanged).
+  // or invalid input (working set dropped, solution() unchanged).
   QpInfo fail(QpStatus status) noexcept {
     QpInfo info;
     info.status = status;

@@ -242,16 +242,19 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
     row_values(x_, v_);
   }
 
-  // Multipliers in original units and the KKT residuals.
+  // Multipliers in original units and the KKT residuals, absolute and
+  // relative (docs/qp.md, "Solved only after a final check").
   QpInfo finish(QpStatus status, int iter) noexcept {
     QpInfo info;
     info.status = status;
     info.iterations = iter;
     zb_.setZero();
     zr_.setZero();
+    double z_max = 0.0;
     for (int j = 0; j < q_; ++j) {
       const int k = ws_(j);
       const double z = state_(k) * lam_(j) / mnorm_(k);
+      z_max = std::max(z_max, std::abs(z));
       if (k < n_) {
         zb_(k) = z;
         ++info.active_bounds;
@@ -263,7 +266,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
     work_.noalias() = h_.template selfadjointView<Eigen::Lower>() * x_;
     info.objective = 0.5 * x_.dot(work_) + g_.dot(x_);
     const auto inf_norm = [](const auto& v) { return v.size() > 0 ? v.cwiseAbs().maxCoeff() : 0.0; };
-    const double scale_hx = inf_norm(work_), scale_g = inf_norm(g_), scale_zb = inf_norm(zb_);
+    const double terms = inf_norm(work_) + inf_norm(g_) + inf_norm(zb_);
     // Aᵀ z_A over the working set's rows only (every other z_A is zero), each over
     // its non-zero profile, instead of a pass over all of A; into lamstar_,
     // free once the iteration has ended.
@@ -275,61 +278,71 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
       const int s = rstart_(r);
       axpy1(atz.data() + s, a_.row(r).data() + s, zr_(r), rend_(r) - s);
     }
-    const double scale_atz = inf_norm(atz);
     work_ += g_ + zb_ + atz;
     info.stationarity_residual = inf_norm(work_);
+    double relative = info.stationarity_residual / (1.0 + terms + inf_norm(atz));
     // The rows that the pricing formed from a base row's value (scan_rows)
     // carry that recursion's rounding: with no row on a chain beyond twice
     // the row's largest coefficient s_r, about 4u·s_r·‖x‖∞ per step, at most
     // m steps. Where that could reach a hundredth of acceptance_tolerance
     // (large x, e.g. a proximal subproblem's), they are formed once more as
-    // direct products, O(their non-zeros); else the check costs O(n + m)
-    // beyond H x.
-    const double x_norm = inf_norm(x_);
-    if (!dense_rows_ && 4.0 * std::numeric_limits<double>::epsilon() * m_ * x_norm >
-                            1e-2 * settings_.acceptance_tolerance)
+    // direct products, O(their non-zeros).
+    const double tol = settings_.acceptance_tolerance;
+    if (!dense_rows_ && 4.0 * std::numeric_limits<double>::epsilon() * m_ * inf_norm(x_) > 1e-2 * tol)
       for (int r = 0; r < m_; ++r)
         if (base_(r) >= 0) v_(n_ + r) = this->row_dot(r, x_.data());
-    // Absolute residuals (QpInfo) and the worst relative one, each against the
-    // scale of its terms: a violation or complementarity gap of constraint k
-    // against ‖c_k‖∞ + Σ_j |c_kj x_j| + |b_k| (what rounding c_kᵀx - b_k can
-    // lose; formed only where that residual is not zero), a multiplier on an
-    // absent side against 1 + the largest one, the stationarity residual
-    // against 1 + the largest of its terms.
-    const double z_scale = 1.0 + std::max(scale_zb, inf_norm(zr_));
-    const auto size = [&](int k, double b) {
-      const double terms = k < n_ ? std::abs(x_(k)) : this->row_abs_dot(k - n_, x_.data());
-      return scale_(k) + terms + std::abs(b);
+    // A violation or complementarity gap of constraint k counts against
+    // ‖c_k‖∞ + Σ_j |c_kj x_j| + |b_k| (what rounding c_kᵀx - b_k can lose).
+    // The row sum costs a pass over the row, so it is formed only where the
+    // ratio with |c_kᵀx| in its place (never smaller) exceeds the tolerance:
+    // the decision is the same, and a re-solve's check stays one vectorised
+    // pass over the n + m constraints plus O(|W|).
+    const auto ratio = [&](int k, double residual, double b) {
+      const double cheap = residual / (scale_(k) + std::abs(v_(k)) + std::abs(b));
+      if (!(cheap > tol) || k < n_) return cheap;
+      return residual / (scale_(k) + this->row_abs_dot(k - n_, x_.data()) + std::abs(b));
     };
-    double primal = 0.0, dual = 0.0, comp = 0.0, relative = 0.0;
-    for (int k = 0; k < n_ + m_; ++k) {
-      const double v = v_(k), lo = lo_(k), hi = hi_(k);
-      if (!std::isfinite(v)) relative = std::numeric_limits<double>::infinity();  // overflow in A x
-      if (finite_bound(hi) && v > hi) {
-        primal = std::max(primal, v - hi);
-        relative = std::max(relative, (v - hi) / size(k, hi));
+    // Violations: all at once, and |b_k| dropped too (a larger ratio still),
+    // so that only constraints beyond the tolerance are looked at one by one.
+    viol_.array() = (v_.array() - hi_.array()).max(lo_.array() - v_.array());
+    info.primal_residual = std::max(0.0, viol_.maxCoeff());
+    viol_.array() /= scale_.array() + v_.array().abs();
+    const double cheap_primal = viol_.maxCoeff();
+    if (!(cheap_primal <= tol)) {  // beyond the tolerance at first sight, or some v is NaN
+      if (!v_.allFinite()) relative = std::numeric_limits<double>::infinity();  // overflow in A x
+      for (int k = 0; k < n_ + m_; ++k) {
+        if (!(viol_(k) > tol)) {
+          relative = std::max(relative, viol_(k));
+          continue;
+        }
+        const double v = v_(k), lo = lo_(k), hi = hi_(k);
+        if (finite_bound(hi) && v > hi) relative = std::max(relative, ratio(k, v - hi, hi));
+        if (finite_bound(lo) && v < lo) relative = std::max(relative, ratio(k, lo - v, lo));
       }
-      if (finite_bound(lo) && v < lo) {
-        primal = std::max(primal, lo - v);
-        relative = std::max(relative, (lo - v) / size(k, lo));
-      }
+    } else {
+      relative = std::max(relative, cheap_primal);
+    }
+    // Multipliers live on the working set only: a wrong side (an absent
+    // bound) against 1 + the largest multiplier, complementarity as above.
+    const double z_scale = 1.0 + z_max;
+    double dual = 0.0, comp = 0.0;
+    for (int j = 0; j < q_; ++j) {
+      const int k = ws_(j);
       const double z = k < n_ ? zb_(k) : zr_(k - n_);
       if (z == 0.0) continue;
-      const double b = z > 0.0 ? hi : lo;
+      const double b = z > 0.0 ? hi_(k) : lo_(k), v = v_(k);
       if (!finite_bound(b)) {
         dual = std::max(dual, std::abs(z));
         relative = std::max(relative, std::abs(z) / z_scale);
       } else if (v != b) {
         const double gap = std::abs(z * (b - v));
         comp = std::max(comp, gap);
-        relative = std::max(relative, gap / (z_scale * size(k, b)));
+        relative = std::max(relative, ratio(k, gap / z_scale, b));
       }
     }
-    info.primal_residual = primal;
     info.dual_residual = dual;
     info.complementarity_residual = comp;
-    info.relative_residual =
-        std::max(relative, info.stationarity_residual / (1.0 + scale_hx + scale_g + scale_zb + scale_atz));
+    info.relative_residual = relative;
     if (status == QpStatus::Solved && !(x_.allFinite() && std::isfinite(info.objective)))
       info.status = QpStatus::NumericalFailure;
     return info;
@@ -338,7 +351,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
   Vector x_, work_;     // primal iterate; residual scratch
   Vector lamstar_;      // λ* of the equality-constrained problem on W; null directions
   TotalVector v_;       // [x; A x]
-  TotalVector viol_;    // pricing scratch: excess of each constraint over its threshold
+  TotalVector viol_;    // pricing scratch: excess of each constraint over its threshold; finish: violations
   bool uncertified_ = false;  // the last run() found an infeasibility it could not certify
 };
 

@@ -36,8 +36,9 @@ struct QpInfo {
   double primal_residual = 0.0;           ///< largest bound or row violation (constraint units)
   double dual_residual = 0.0;             ///< largest wrong-signed multiplier
   double complementarity_residual = 0.0;  ///< largest |z_k| · distance of c_kᵀx to its active bound
-  /// The worst of the four, each relative to the scale of its terms (docs/qp.md);
-  /// Solved only if at most QpSettings::acceptance_tolerance.
+  /// The worst of the four, each relative to the scale of its terms (docs/qp.md;
+  /// where below QpSettings::acceptance_tolerance, possibly an upper bound);
+  /// Solved only if at most acceptance_tolerance.
   double relative_residual = 0.0;
   int active_bounds = 0;                  ///< simple bounds in the final working set
   int active_rows = 0;                    ///< general rows in the final working set
