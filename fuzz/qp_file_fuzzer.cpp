@@ -4,13 +4,13 @@
 // the data, independently of the solver's own residuals:
 // - Solved: a finite solution and multipliers whose KKT residuals (stationarity,
 //   bounds and rows, multiplier signs, complementarity; relative to the data's
-//   scale) are at most 1e-6, unless extreme_scale() (a known finding);
+//   scale) are at most 1e-6, and never with a lower side at +∞ or an upper
+//   side at -∞ (no x meets it);
 // - Infeasible: no feasibility witness exists among the box projections of 0
 //   and of the returned iterate (a witness that meets every row exactly
 //   would prove the report wrong);
 // - InvalidInput never follows a successful parse (the reader already
-//   refused what the solver refuses), except for the known finding of
-//   infinite_side_refused() below.
+//   refused what the solver refuses).
 #include <cotrack/solve/active_set_qp.hpp>
 #include <cotrack/solve/qp_io.hpp>
 
@@ -35,23 +35,6 @@ using Eigen::VectorXd;
   } while (false)
 
 std::string scratch_path;  // one file per fuzzing process
-
-/// Known finding (fuzz/findings/README.md): read_qp_file allocates what the
-/// header's n and m claim before it reads, so an 8-byte file claiming n = 65536
-/// asks for 32 GiB. Until the reader checks the file's length first, such
-/// headers are skipped here so that the run explores everything else; only
-/// claims beyond the input by more than 64 MiB are skipped, so truncated files
-/// of every plausible size are still read.
-bool header_claims_too_much(const std::uint8_t* data, std::size_t size) {
-  if (size < 8) return false;
-  const auto le32 = [&](int at) {
-    return static_cast<std::int32_t>(data[at] | (data[at + 1] << 8) | (data[at + 2] << 16) |
-                                     (static_cast<std::uint32_t>(data[at + 3]) << 24));
-  };
-  const double n = le32(0), m = le32(4);
-  const double claimed = 8.0 * (n * n + m * n + 3 * n + 2 * m);
-  return claimed > static_cast<double>(size) + 64.0 * (1 << 20);
-}
 
 bool bounded(double b) { return std::abs(b) < kQpInfinity; }
 
@@ -92,15 +75,24 @@ double kkt_residual(const QpProblem& qp, const VectorXd& x, const VectorXd& zb, 
     report("bound", i);
   }
   for (int k = 0; k < qp.num_constraints(); ++k) {
-    const double scale = std::max(1e-300, qp.A.row(k).cwiseAbs().maxCoeff());
+    // QpSettings::primal_tolerance: a row's tolerance scales with its largest
+    // coefficient, a zero row's (its value is 0 for every x) is 1, as a bound's
+    const double largest = qp.A.row(k).cwiseAbs().maxCoeff(), scale = largest > 0 ? largest : 1.0;
     side(qp.A.row(k).dot(x), qp.lbA(k), qp.ubA(k), zr(k), scale);
     report("row", k);
   }
   return worst;
 }
 
+/// True if a lower side is at +∞ or an upper side at -∞: no x meets it.
+bool side_at_wrong_infinity(const QpProblem& qp) {
+  return (qp.lb.array() >= kQpInfinity).any() || (qp.ub.array() <= -kQpInfinity).any() ||
+         (qp.lbA.array() >= kQpInfinity).any() || (qp.ubA.array() <= -kQpInfinity).any();
+}
+
 /// True if `x` projected onto the box meets every bound and row exactly.
 bool feasible_witness(const QpProblem& qp, VectorXd x) {
+  if (side_at_wrong_infinity(qp)) return false;
   for (int i = 0; i < qp.num_variables(); ++i) {
     if (bounded(qp.lb(i)) && bounded(qp.ub(i)) && qp.lb(i) > qp.ub(i)) return false;
     if (!std::isfinite(x(i))) x(i) = 0;
@@ -115,33 +107,6 @@ bool feasible_witness(const QpProblem& qp, VectorXd x) {
   return true;
 }
 
-/// Known finding (fuzz/findings/README.md): the reader accepts an upper bound
-/// at or below -1e20 (or a lower bound at or above +1e20), which the solver
-/// refuses as InvalidInput, though its documentation names only sizes, NaN/inf
-/// data and NaN bounds for that status, and lb > ub as Infeasible.
-bool infinite_side_refused(const QpProblem& qp) {
-  return (qp.lb.array() >= kQpInfinity).any() || (qp.ub.array() <= -kQpInfinity).any() ||
-         (qp.lbA.array() >= kQpInfinity).any() || (qp.ubA.array() <= -kQpInfinity).any();
-}
-
-/// Known finding (fuzz/findings/README.md): with coefficients spanning hundreds
-/// of decades (one row entry -5e303 beside entries of 1e-309) the solver
-/// reported Solved while another row was violated by 2.4 relative units. The
-/// KKT check is skipped for data beyond [1e-100, 1e100] in magnitude.
-bool extreme_scale(const QpProblem& qp) {
-  const auto outside = [](const Eigen::MatrixXd& M, bool bounds) {
-    for (Eigen::Index i = 0; i < M.size(); ++i) {
-      const double a = std::abs(M.data()[i]);
-      if (bounds && a >= kQpInfinity) continue;
-      if (a > 1e100 || (a != 0 && a < 1e-100)) return true;
-    }
-    return false;
-  };
-  return outside(qp.H, false) || outside(qp.g, false) || outside(qp.A, false) || outside(qp.lb, true) ||
-         outside(qp.ub, true) || outside(qp.lbA, true) || outside(qp.ubA, true);
-}
-
-
 }  // namespace
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
@@ -150,7 +115,6 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  if (header_claims_too_much(data, size)) return 0;
   std::FILE* f = std::fopen(scratch_path.c_str(), "wb");
   FUZZ_CHECK(f != nullptr);
   FUZZ_CHECK(std::fwrite(data, 1, size, f) == size);
@@ -167,11 +131,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   ActiveSetQp<> solver(n, m);
   const QpInfo info = solver.solve(qp.H, qp.g, qp.A, qp.lb, qp.ub, qp.lbA, qp.ubA);
-  FUZZ_CHECK(info.status != QpStatus::InvalidInput || infinite_side_refused(qp));
+  FUZZ_CHECK(info.status != QpStatus::InvalidInput);
   if (info.status == QpStatus::Solved) {
     const VectorXd x = solver.solution(), zb = solver.bound_multipliers(), zr = solver.row_multipliers().head(m);
     FUZZ_CHECK(x.allFinite() && zb.allFinite() && zr.allFinite());
-    if (extreme_scale(qp)) return 0;
+    FUZZ_CHECK(!side_at_wrong_infinity(qp));
     const double residual = kkt_residual(qp, x, zb, zr);
     if (!(residual <= 1e-6))
       std::fprintf(stderr,

@@ -43,6 +43,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
   using Vector = typename Types::Vector;
   using TotalVector = typename Types::TotalVector;
   using Base::a_;
+  using Base::base_;
   using Base::cached_;
   using Base::cand_;
   using Base::cand_lam_;
@@ -50,6 +51,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
   using Base::cert_;
   using Base::certificate_from_dependence;
   using Base::certificate_from_zero_row;
+  using Base::dense_rows_;
   using Base::ensure_inverse;
   using Base::ensure_normal;
   using Base::finite_bound;
@@ -68,6 +70,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
   using Base::rend_;
   using Base::row_values;
   using Base::rstart_;
+  using Base::scale_;
   using Base::settings_;
   using Base::state_;
   using Base::thresh_;
@@ -239,16 +242,19 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
     row_values(x_, v_);
   }
 
-  // Multipliers in original units and the KKT residuals.
+  // Multipliers in original units and the KKT residuals, absolute and
+  // relative (docs/qp.md, "Solved only after a final check").
   QpInfo finish(QpStatus status, int iter) noexcept {
     QpInfo info;
     info.status = status;
     info.iterations = iter;
     zb_.setZero();
     zr_.setZero();
+    double z_max = 0.0;
     for (int j = 0; j < q_; ++j) {
       const int k = ws_(j);
       const double z = state_(k) * lam_(j) / mnorm_(k);
+      z_max = std::max(z_max, std::abs(z));
       if (k < n_) {
         zb_(k) = z;
         ++info.active_bounds;
@@ -259,32 +265,84 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
     }
     work_.noalias() = h_.template selfadjointView<Eigen::Lower>() * x_;
     info.objective = 0.5 * x_.dot(work_) + g_.dot(x_);
-    work_ += g_ + zb_;
+    const auto inf_norm = [](const auto& v) { return v.size() > 0 ? v.cwiseAbs().maxCoeff() : 0.0; };
+    const double terms = inf_norm(work_) + inf_norm(g_) + inf_norm(zb_);
     // Aᵀ z_A over the working set's rows only (every other z_A is zero), each over
-    // its non-zero profile, instead of a pass over all of A.
+    // its non-zero profile, instead of a pass over all of A; into lamstar_,
+    // free once the iteration has ended.
+    auto atz = lamstar_.head(n_);
+    atz.setZero();
     for (int j = 0; j < q_; ++j) {
       const int r = ws_(j) - n_;
       if (r < 0) continue;
       const int s = rstart_(r);
-      axpy1(work_.data() + s, a_.row(r).data() + s, zr_(r), rend_(r) - s);
+      axpy1(atz.data() + s, a_.row(r).data() + s, zr_(r), rend_(r) - s);
     }
-    info.stationarity_residual = work_.cwiseAbs().maxCoeff();
-    double primal = 0.0, dual = 0.0, comp = 0.0;
-    for (int k = 0; k < n_ + m_; ++k) {
-      const double v = v_(k), lo = lo_(k), hi = hi_(k);
-      primal = std::max(primal, std::max(v - hi, lo - v));
+    work_ += g_ + zb_ + atz;
+    info.stationarity_residual = inf_norm(work_);
+    double relative = info.stationarity_residual / (1.0 + terms + inf_norm(atz));
+    // The rows that the pricing formed from a base row's value (scan_rows)
+    // carry that recursion's rounding: with no row on a chain beyond twice
+    // the row's largest coefficient s_r, about 4u·s_r·‖x‖∞ per step, at most
+    // m steps. Where that could reach a hundredth of acceptance_tolerance
+    // (large x, e.g. a proximal subproblem's), they are formed once more as
+    // direct products, O(their non-zeros).
+    const double tol = settings_.acceptance_tolerance;
+    if (!dense_rows_ && 4.0 * std::numeric_limits<double>::epsilon() * m_ * inf_norm(x_) > 1e-2 * tol)
+      for (int r = 0; r < m_; ++r)
+        if (base_(r) >= 0) v_(n_ + r) = this->row_dot(r, x_.data());
+    // A violation or complementarity gap of constraint k counts against
+    // ‖c_k‖∞ + Σ_j |c_kj x_j| + |b_k| (what rounding c_kᵀx - b_k can lose).
+    // The row sum costs a pass over the row, so it is formed only where the
+    // ratio with |c_kᵀx| in its place (never smaller) exceeds the tolerance:
+    // the decision is the same, and a re-solve's check stays one vectorised
+    // pass over the n + m constraints plus O(|W|).
+    const auto ratio = [&](int k, double residual, double b) {
+      const double cheap = residual / (scale_(k) + std::abs(v_(k)) + std::abs(b));
+      if (!(cheap > tol) || k < n_) return cheap;
+      return residual / (scale_(k) + this->row_abs_dot(k - n_, x_.data()) + std::abs(b));
+    };
+    // Violations: all at once, and |b_k| dropped too (a larger ratio still),
+    // so that only constraints beyond the tolerance are looked at one by one.
+    viol_.array() = (v_.array() - hi_.array()).max(lo_.array() - v_.array());
+    info.primal_residual = std::max(0.0, viol_.maxCoeff());
+    viol_.array() /= scale_.array() + v_.array().abs();
+    const double cheap_primal = viol_.maxCoeff();
+    if (!(cheap_primal <= tol)) {  // beyond the tolerance at first sight, or some v is NaN
+      if (!v_.allFinite()) relative = std::numeric_limits<double>::infinity();  // overflow in A x
+      for (int k = 0; k < n_ + m_; ++k) {
+        if (!(viol_(k) > tol)) {
+          relative = std::max(relative, viol_(k));
+          continue;
+        }
+        const double v = v_(k), lo = lo_(k), hi = hi_(k);
+        if (finite_bound(hi) && v > hi) relative = std::max(relative, ratio(k, v - hi, hi));
+        if (finite_bound(lo) && v < lo) relative = std::max(relative, ratio(k, lo - v, lo));
+      }
+    } else {
+      relative = std::max(relative, cheap_primal);
+    }
+    // Multipliers live on the working set only: a wrong side (an absent
+    // bound) against 1 + the largest multiplier, complementarity as above.
+    const double z_scale = 1.0 + z_max;
+    double dual = 0.0, comp = 0.0;
+    for (int j = 0; j < q_; ++j) {
+      const int k = ws_(j);
       const double z = k < n_ ? zb_(k) : zr_(k - n_);
-      if (z > 0.0) {
-        if (!finite_bound(hi)) dual = std::max(dual, z);
-        else comp = std::max(comp, z * std::abs(hi - v));
-      } else if (z < 0.0) {
-        if (!finite_bound(lo)) dual = std::max(dual, -z);
-        else comp = std::max(comp, -z * std::abs(v - lo));
+      if (z == 0.0) continue;
+      const double b = z > 0.0 ? hi_(k) : lo_(k), v = v_(k);
+      if (!finite_bound(b)) {
+        dual = std::max(dual, std::abs(z));
+        relative = std::max(relative, std::abs(z) / z_scale);
+      } else if (v != b) {
+        const double gap = std::abs(z * (b - v));
+        comp = std::max(comp, gap);
+        relative = std::max(relative, ratio(k, gap / z_scale, b));
       }
     }
-    info.primal_residual = primal;
     info.dual_residual = dual;
     info.complementarity_residual = comp;
+    info.relative_residual = relative;
     if (status == QpStatus::Solved && !(x_.allFinite() && std::isfinite(info.objective)))
       info.status = QpStatus::NumericalFailure;
     return info;
@@ -293,7 +351,7 @@ class QpDualIteration : public QpInfeasibilityCertificate<NV, NC> {
   Vector x_, work_;     // primal iterate; residual scratch
   Vector lamstar_;      // λ* of the equality-constrained problem on W; null directions
   TotalVector v_;       // [x; A x]
-  TotalVector viol_;    // pricing scratch: excess of each constraint over its threshold
+  TotalVector viol_;    // pricing scratch: excess of each constraint over its threshold; finish: violations
   bool uncertified_ = false;  // the last run() found an infeasibility it could not certify
 };
 
