@@ -8,6 +8,7 @@
 // - agents that start too close separate along the recovery ramp (1 m/s after
 //   2 m/s², by default) without a failed step or a capped QP, and overshoot by
 //   centimetres, not metres;
+// - a back-off raises what the rows ask by itself (constraint tightening);
 // - the control step still allocates nothing.
 #include "alloc_counter.hpp"
 
@@ -34,12 +35,13 @@ namespace {
 
 constexpr int N = 20;
 
-NmpcSettings settings_with(bool hard, int obstacles = 0) {
+NmpcSettings settings_with(bool hard, int obstacles = 0, double back_off = 0) {
   NmpcSettings s;
   s.perception = PerceptionObjective::None;
   s.distance_constraints.enabled = hard;
   s.distance_constraints.agent_distance = 1.0;
   s.distance_constraints.obstacle_margin = 0.3;
+  s.distance_constraints.back_off = back_off;
   s.max_obstacles = obstacles;
   return s;
 }
@@ -66,9 +68,9 @@ struct PairFlight {
 
 /// Flies the pair for `steps` control periods from `start_separation` apart
 /// towards references 0.3 m apart.
-PairFlight fly_pair(bool hard, int steps, double start_separation) {
+PairFlight fly_pair(bool hard, int steps, double start_separation, double back_off = 0) {
   const Quad quad = presets::thesis_quadrotor();
-  TrackingNmpc<Pair, ConstantPosition, N> nmpc(Pair(quad, quad), ConstantPosition{}, settings_with(hard));
+  TrackingNmpc<Pair, ConstantPosition, N> nmpc(Pair(quad, quad), ConstantPosition{}, settings_with(hard, 0, back_off));
   nmpc.set_static_target(Vec3<double>::Zero());
   for (int i = 0; i < 2; ++i) {
     AgentReference r;
@@ -111,6 +113,16 @@ void agents_keep_the_minimum_distance() {
   CHECK(held.final_distance < 1.02);  // and they do go as close as allowed
   CHECK(held.fallbacks == 0);
   CHECK(held.worst_violation < 1e-6);  // rows that can be met take no slack
+}
+
+void back_off_raises_the_distance_asked() {
+  const PairFlight held = fly_pair(true, 120, 2.0, 0.1);
+  std::printf("d_min 1.0 m with a 0.1 m back-off: closest approach %.4f m, final %.4f m\n", held.closest,
+              held.final_distance);
+  CHECK(held.closest > 1.095);
+  CHECK(held.final_distance < 1.12);
+  CHECK(held.fallbacks == 0);
+  CHECK(held.worst_violation < 1e-6);
 }
 
 void agents_that_start_too_close_separate() {
@@ -180,6 +192,12 @@ void settings_are_validated() {
   s.distance_constraints.recovery_speed = 1;
   s.distance_constraints.recovery_acceleration = std::numeric_limits<double>::infinity();
   CHECK(s.validate() != nullptr);
+  s.distance_constraints.recovery_acceleration = 2;
+  CHECK(s.validate() == nullptr);
+  s.distance_constraints.back_off = -0.1;
+  CHECK(s.validate() != nullptr);
+  s.distance_constraints.back_off = std::numeric_limits<double>::quiet_NaN();
+  CHECK(s.validate() != nullptr);
 }
 
 }  // namespace
@@ -187,6 +205,7 @@ void settings_are_validated() {
 int main() {
   CHECK(cotrack_test::allocation_counter_works());  // the zero-allocation checks below are not blind
   agents_keep_the_minimum_distance();
+  back_off_raises_the_distance_asked();
   agents_that_start_too_close_separate();
   obstacle_surface_stops_the_agent();
   settings_are_validated();

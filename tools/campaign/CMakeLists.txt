@@ -11,30 +11,28 @@ target_link_libraries(campaign PRIVATE Threads::Threads cotrack_instance_one_qua
 
 if(COTRACK_BUILD_TESTS)
   # 100 short missions with the zero-tolerance checks: no crash, no non-finite
-  # command, no bound violation, every bad input answered by its status. The
-  # distance check allows 5 cm: the NMPC's hard rows hold for its model, and
-  # with the drawn model mismatch the true distance of seed 1's 100 short
-  # missions dipped up to 3.2 cm below d_min (docs/campaign.md, an open
-  # finding); the summary still counts every violation at zero tolerance.
+  # command, no bound violation, every bad input answered by its status, and
+  # no true distance below d_min: the NMPC plans with the campaign's 0.1 m
+  # back-off (without it the drawn model mismatch took seed 1's short missions
+  # up to 3.2 cm below d_min; docs/campaign.md).
   add_test(NAME campaign_short
-    COMMAND campaign --missions 100 --short --check --distance-tolerance 0.05 --threads 2
+    COMMAND campaign --missions 100 --short --check --threads 2
             --out ${CMAKE_CURRENT_BINARY_DIR}/test_out/campaign)
   set_tests_properties(campaign_short PROPERTIES TIMEOUT 600 LABELS campaign)
   # Each zero-tolerance check must be able to fail: a fault planted in 2 of 6
   # one-second missions (campaign --fault) must be counted in the summary and
   # fail the result at campaign_short's settings; the crashing kinds must not
   # take the campaign down (the summary is printed only once every mission is
-  # back). The planted obstacle is 0.3 m deep, beyond the 5 cm tolerance; the
-  # count may include one of the real violations below it.
+  # back). The planted obstacle is 0.3 m deep.
   set(fault_counts "throw\;crashes=2 " "abort\;crashes=2 " "segfault\;crashes=2 "
                    "nonfinite\;crashes=0 nonfinite=[1-9]" "bound\;crashes=0 nonfinite=0 bound_violations=[1-9]"
-                   "distance\;crashes=0 nonfinite=0 bound_violations=0 distance_violations=[2-6] "
+                   "distance\;crashes=0 nonfinite=0 bound_violations=0 distance_violations=2 "
                    "unanswered\;crashes=0 nonfinite=0 bound_violations=0 [^\n]*injections_unanswered=2 ")
   foreach(entry IN LISTS fault_counts)
     list(GET entry 0 fault)
     list(GET entry 1 counted)
     add_test(NAME campaign_catches_${fault}
-      COMMAND campaign --missions 6 --duration 1 --check --distance-tolerance 0.05 --threads 2 --fault ${fault}
+      COMMAND campaign --missions 6 --duration 1 --check --threads 2 --fault ${fault}
               --out ${CMAKE_CURRENT_BINARY_DIR}/test_out/campaign_${fault})
     set_tests_properties(campaign_catches_${fault} PROPERTIES TIMEOUT 300 LABELS campaign
                          PASS_REGULAR_EXPRESSION "summary: missions=6 ${counted}[^\n]*\nresult: fail")

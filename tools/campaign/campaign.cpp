@@ -51,13 +51,14 @@ struct CampaignOptions {
   int threads = 0;  ///< 0: std::thread::hardware_concurrency()
   double duration = 0;  ///< 0: 20 s, --short 5 s
   double distance_tolerance = 0;  ///< --check fails on distance violations deeper than this [m]
+  double back_off = MissionSpec{}.distance_back_off;  ///< --back-off M (MissionSpec::distance_back_off)
   TestFault fault = TestFault::None;
 };
 
 [[noreturn]] void usage(const char* argv0, int code) {
   std::printf("Randomised closed-loop mission campaign (issue 20, docs/campaign.md)\n\n"
               "usage: %s [--missions M] [--first I] [--out DIR] [--seed S] [--short] [--check] [--threads T]\n"
-              "          [--duration SECONDS] [--distance-tolerance M] [--dump-qp DIR] [--fault KIND]\n"
+              "          [--duration SECONDS] [--distance-tolerance M] [--back-off M] [--dump-qp DIR] [--fault KIND]\n"
               "  --missions M   number of missions (default 100)\n"
               "  --first I      fly missions I .. I+M-1 of the seed (default 0)\n"
               "  --out DIR      output folder (default out/campaign)\n"
@@ -68,6 +69,8 @@ struct CampaignOptions {
               "  --duration S   simulated seconds per mission (overrides --short)\n"
               "  --distance-tolerance M  --check fails only on distance violations deeper than M [m]\n"
               "                 (default 0; the summary counts every violation either way)\n"
+              "  --back-off M   the NMPC's distance rows plan M beyond d_min and the obstacle margin\n"
+              "                 (default 0.1 m; violations are counted against d_min)\n"
               "  --dump-qp DIR  write the QPs of each mission's first capped or failed steps to DIR\n"
               "  --fault KIND   test only: throw|abort|segfault|nonfinite|bound|distance|unanswered in every\n"
               "                 third mission, to see the campaign isolate and count it\n",
@@ -94,6 +97,7 @@ CampaignOptions parse(int argc, char** argv) {
     else if (a == "--threads") o.threads = std::atoi(value().c_str());
     else if (a == "--duration") o.duration = std::strtod(value().c_str(), nullptr);
     else if (a == "--distance-tolerance") o.distance_tolerance = std::strtod(value().c_str(), nullptr);
+    else if (a == "--back-off") o.back_off = std::strtod(value().c_str(), nullptr);
     else if (a == "--fault") {
       const std::string f = value();
       if (f == "throw") o.fault = TestFault::Throw;
@@ -111,7 +115,9 @@ CampaignOptions parse(int argc, char** argv) {
   }
   if (o.duration <= 0) o.duration = o.short_run ? 5.0 : 20.0;
   if (o.threads <= 0) o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  if (o.missions < 1 || o.first < 0 || !std::isfinite(o.duration) || !(o.distance_tolerance >= 0)) usage(argv[0], 2);
+  if (o.missions < 1 || o.first < 0 || !std::isfinite(o.duration) || !(o.distance_tolerance >= 0) ||
+      !(o.back_off >= 0) || !std::isfinite(o.back_off))
+    usage(argv[0], 2);
   return o;
 }
 
@@ -290,6 +296,7 @@ int main(int argc, char** argv) {
       for (int i = next++; i < opt.missions && !g_stop.load(); i = next++) {
         MissionSpec spec = draw_mission(opt.seed, opt.first + i, opt.duration);
         spec.dump_qp_dir = opt.dump_qp;
+        spec.distance_back_off = opt.back_off;
         if (opt.fault != TestFault::None && i % 3 == 0) {
           spec.fault = opt.fault;
           if (spec.fault == TestFault::UnansweredInput) {

@@ -88,6 +88,11 @@ struct MissionSpec {
   double attitude_noise = 0.0;     ///< std of the fed-back attitude, per axis [rad]
   double outlier_probability = 0;  ///< chance that a delivered measurement is off by 0.5-2 m
   std::vector<cotrack::SphereObstacle> obstacles;  ///< known to the NMPC (hard distance rows on)
+  /// DistanceConstraintSettings::back_off of the NMPC [m]: the rows plan this far
+  /// beyond d_min and the obstacle margin, while violations are counted against
+  /// d_min itself. Mass, wind, rotor lag and the flight between nodes took the
+  /// true distance up to 3.6 cm below what the rows held (100 missions, no back-off).
+  double distance_back_off = 0.1;
   std::vector<std::pair<int, Injection>> injections;  ///< (control step, bad input)
   /// Test only (campaign --fault): corrupts what the checks see, to show they catch it.
   TestFault fault = TestFault::None;

@@ -114,6 +114,7 @@ MissionResult fly(TeamT team, const MissionSpec& spec) {
   for (Camera& c : team.cameras) c = cotrack_examples::pinhole_camera();
   NmpcSettings settings = cotrack_examples::nmpc_settings(K);
   settings.distance_constraints.enabled = true;
+  settings.distance_constraints.back_off = spec.distance_back_off;
   settings.max_obstacles = 2;
   const double tau = settings.horizon / kIntervals;
   TeamT nmpc_team = team;

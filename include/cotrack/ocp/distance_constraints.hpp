@@ -5,7 +5,8 @@
 //   ‖p_a,k - c_o‖   ≥ r_o + margin          for every agent and sphere obstacle o.
 // The NMPC linearises each at the current plan, d + nᵀ(Δp_a - Δp_b) ≥ d_min with
 // n the unit vector from b to a, and condenses it into a QP row on Δu. Node 0 is
-// the measured state and cannot be changed, so it carries no row.
+// the measured state and cannot be changed, so it carries no row. Both
+// right-hand sides are raised by DistanceConstraintSettings::back_off.
 
 #include <cmath>
 
@@ -18,6 +19,12 @@ struct DistanceConstraintSettings {
   bool enabled = false;
   double agent_distance = 0.8;   ///< d_min between two agents' centres [m]
   double obstacle_margin = 0.3;  ///< added to an obstacle's radius [m]
+  /// Constraint tightening [m]: the rows ask for agent_distance + back_off and
+  /// radius + obstacle_margin + back_off. The rows hold for the NMPC's model at
+  /// its nodes; a plant that differs from the model (mass, wind, rotor lag) and
+  /// the flight between nodes can come closer than planned, and the back-off is
+  /// what is kept in hand for that. 0 plans for the distances themselves.
+  double back_off = 0.0;
   /// Exact-penalty weight on the largest violation s ≥ 0 of the linearised rows
   /// (the QP minimises violation_weight·s + ½·violation_weight·s² with every row
   /// softened by s). Above the rows' multipliers, s = 0 whenever the rows can be
@@ -41,8 +48,14 @@ struct DistanceConstraintSettings {
     if (!(agent_distance >= 0) || !std::isfinite(agent_distance)) return "distance constraint agent_distance must be >= 0";
     if (!(obstacle_margin >= 0) || !std::isfinite(obstacle_margin))
       return "distance constraint obstacle_margin must be >= 0";
+    if (!(back_off >= 0) || !std::isfinite(back_off)) return "distance constraint back_off must be >= 0";
     return nullptr;
   }
+
+  /// The agent-agent distance the rows ask for [m].
+  double planned_agent_distance() const { return agent_distance + back_off; }
+  /// What the rows ask on top of an obstacle's radius [m].
+  double planned_obstacle_margin() const { return obstacle_margin + back_off; }
 };
 
 /// ‖a - b‖ and its gradient with respect to a, n = (a - b)/‖a - b‖. Where a = b the

@@ -76,7 +76,7 @@ class DistanceRows {
   }
 
   /// Lower bounds of the rows for the measured state (along w's zero-input
-  /// prediction z): d_req - d - nᵀ(z_a - z_b), with d_req = d_min, or for agents
+  /// prediction z): d_req - d - nᵀ(z_a - z_b), with d_req = d_min + back_off, or for agents
   /// already closer the recovery ramp (DistanceConstraintSettings): demanding
   /// d_min at once from inside makes the QP plan bang-bang separations that
   /// overshoot by metres. A row that asks more than the rate bounds can give is
@@ -107,7 +107,7 @@ class DistanceRows {
         L::Team::for_each_agent([&](auto J) {
           if constexpr (J > I) {
             const DistanceLinearization& lin = lin_[static_cast<std::size_t>(row0 + c)];
-            const double gap = required(dc.agent_distance, (measured(I) - measured(J)).norm(), k);
+            const double gap = required(dc.planned_agent_distance(), (measured(I) - measured(J)).norm(), k);
             lbA(first + row0 + c) = gap - lin.distance - lin.normal.dot(z_position(I, k) - z_position(J, k));
             ++c;
           }
@@ -121,7 +121,7 @@ class DistanceRows {
             continue;
           }
           const SphereObstacle& obstacle = obstacles[o];
-          const double gap = required(obstacle.radius + dc.obstacle_margin, (measured(I) - obstacle.center).norm(), k);
+          const double gap = required(obstacle.radius + dc.planned_obstacle_margin(), (measured(I) - obstacle.center).norm(), k);
           lbA(first + row0 + c) = gap - lin.distance - lin.normal.dot(z_position(I, k));
         }
       });
