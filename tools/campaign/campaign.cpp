@@ -214,14 +214,6 @@ std::string cpu_name() {
   return "unknown";
 }
 
-/// p-th percentile (0..100) by nearest rank; 0 when empty.
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double rank = std::ceil(p / 100.0 * static_cast<double>(v.size())) - 1.0;
-  return v[static_cast<std::size_t>(std::clamp(rank, 0.0, static_cast<double>(v.size() - 1)))];
-}
-
 const char* kStatusNames[kStatusKinds] = {"ok",           "qp_iteration_limit", "qp_inaccurate",  "qp_failed",
                                           "invalid_state", "invalid_covariance", "invalid_target", "numerical_failure"};
 
@@ -387,8 +379,10 @@ int main(int argc, char** argv) {
               flown.size(), crashes, nonfinite, bounds, distance, lost,
               resolved > 0 ? 100.0 * static_cast<double>(regained) / static_cast<double>(resolved) : 100.0, censored,
               completed > 0 ? 100.0 * static_cast<double>(tracked_ok) / static_cast<double>(completed) : 0.0,
-              injections, unanswered, plant_failures, percentile(trp50, 50), percentile(trp90, 99),
-              percentile(regains, 50), percentile(regains, 90), percentile(us50, 50), percentile(us99, 99), us_max,
+              injections, unanswered, plant_failures, nearest_rank_percentile(trp50, 50),
+              nearest_rank_percentile(trp90, 99), nearest_rank_percentile(regains, 50),
+              nearest_rank_percentile(regains, 90), nearest_rank_percentile(us50, 50),
+              nearest_rank_percentile(us99, 99), us_max,
               max_distance_violation, opt.duration, flown.size() / wall, opt.threads, opt.missions);
   bool fail = crashes > 0 || nonfinite > 0 || bounds > 0;
   if (opt.check) fail = fail || distance_beyond_tolerance > 0 || unanswered > 0;

@@ -5,7 +5,9 @@
 // it to the parent through a pipe). fly_mission runs one; each team's loop is
 // compiled in its own mission_<team>.cpp against the NMPC from instances/.
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -169,6 +171,16 @@ struct MissionResult {
 
 /// Control period of every mission [s]: the NMPC's shooting interval T / N = 1 s / 20.
 inline constexpr double kControlPeriod = 0.05;
+
+/// p-th percentile (0..100) of v by nearest rank; 0 when empty.
+template <class T>
+double nearest_rank_percentile(std::vector<T> v, double p) {
+  if (v.empty()) return 0;
+  const auto k = static_cast<std::size_t>(
+      std::clamp(std::ceil(p / 100.0 * static_cast<double>(v.size())) - 1.0, 0.0, static_cast<double>(v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return static_cast<double>(v[k]);
+}
 
 namespace detail {
 /// The mission loop of each team of the menu (mission_<team>.cpp).

@@ -62,15 +62,6 @@ inline double thread_cpu_us() {
   return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
 }
 
-/// p-th percentile (0..100) of v by nearest rank (v is reordered); 0 when empty.
-inline double percentile(std::vector<float>& v, double p) {
-  if (v.empty()) return 0;
-  const auto k = static_cast<std::size_t>(std::clamp(std::ceil(p / 100.0 * static_cast<double>(v.size())) - 1.0, 0.0,
-                                                     static_cast<double>(v.size() - 1)));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
-
 /// The plant's version of a model agent: mass, inertia and rotor coefficients
 /// scaled as drawn. A rotor's thrust scale multiplies its allocation column
 /// (force and moment alike); the drag scale multiplies the reaction-torque part
@@ -386,12 +377,12 @@ MissionResult fly(TeamT team, const MissionSpec& spec) {
 
   res.visible_fraction = tracked_steps > 0 ? static_cast<double>(visible) / tracked_steps : 0;
   res.rms_estimate_error = tracked_steps > 0 ? std::sqrt(err2 / tracked_steps) : 0;
-  res.trP_p50 = percentile(trP, 50);
-  res.trP_p90 = percentile(trP, 90);
-  res.trP_max = percentile(trP, 100);
-  res.step_us_p50 = percentile(step_us, 50);
-  res.step_us_p99 = percentile(step_us, 99);
-  res.step_us_max = percentile(step_us, 100);
+  res.trP_p50 = nearest_rank_percentile(trP, 50);
+  res.trP_p90 = nearest_rank_percentile(trP, 90);
+  res.trP_max = nearest_rank_percentile(trP, 100);
+  res.step_us_p50 = nearest_rank_percentile(step_us, 50);
+  res.step_us_p99 = nearest_rank_percentile(step_us, 99);
+  res.step_us_max = nearest_rank_percentile(step_us, 100);
   return res;
 }
 
