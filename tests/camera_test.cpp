@@ -192,6 +192,42 @@ int main() {
                 far, near_cone, rate(no_tail, V3(0, 0, 2), x, none), rate(cam, V3(0, 0, 2), none, tilt));
   }
 
+  // Level visibility (the lost-target pull's gate): the visibility of the same
+  // camera on the body turned level about the vertical, its heading kept, with
+  // the given half angle. Checked against visibility() on a body built level by
+  // hand (a yaw-only quaternion), at tilted attitudes and a tilted, offset
+  // mounting whose level axis depends on the heading.
+  {
+    Camera c;
+    c.mounting = quat_to_rotation<double>(quat_exp<double>(V3(0.4, -0.2, 0.1))) * Camera::downward();
+    c.offset = V3(0.1, -0.05, 0.02);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1, 1);
+    double worst = 0;
+    int seen = 0, missed = 0;
+    for (int k = 0; k < 50; ++k) {
+      const double yaw = 3 * u(rng);
+      const V4 q = quat_multiply<double>(quat_exp<double>(V3(0, 0, yaw)), quat_exp<double>(V3(0.5 * u(rng), 0.5 * u(rng), 0)));
+      const V4 q_level = quat_exp<double>(V3(0, 0, yaw));
+      const V3 p(u(rng), u(rng), 2);
+      const V3 t(3 * u(rng), 3 * u(rng), 0);
+      Camera narrow = c;
+      narrow.fov_half_angle = 30 * kDeg;
+      // level_visibility's ray starts at the real camera centre: the target is
+      // shifted so that it is the levelled body's ray.
+      const V3 shifted = t + c.center<double>(p, q) - c.center<double>(p, q_level);
+      const double v = c.level_visibility(p, q, shifted, 30 * kDeg);
+      const double expected = narrow.visibility<double>(p, q_level, t);
+      worst = std::max(worst, std::abs(v - expected));
+      seen += expected > 0.9;
+      missed += expected < 0.1;
+    }
+    CHECK(worst < 1e-12);
+    CHECK(seen > 3 && missed > 3);  // both sides of the cone occur
+    std::printf("level visibility: worst difference from the levelled body's visibility %.1e (%d seen, %d missed)\n",
+                worst, seen, missed);
+  }
+
   // Hard FOV: straight below a level downward camera is in view; behind (above) is not.
   {
     const V3 p(1, 2, 3);

@@ -18,6 +18,10 @@
 //   simple bounds are rate_min - ū_k, rate_max - ū_k;
 // for two quadrotors observing a constant-position target, and a quadrotor with
 // a tilted hexarotor observing a constant-velocity one (the shared instances).
+// The lost-target pull (NmpcSettings::lost_target_pull) is on, with a gate cone
+// narrow enough that both agents count as partly lost: its residual is
+// written here from LostTargetPull's rule, its gate from the level camera's
+// geometry at the plan's node 0.
 // Before comparing, the test confirms what makes the comparison meaningful: the
 // gaps and Δz_0 are non-zero, the hinges are active and away from their kinks,
 // both branches of the guarded square root occur, and every cost term carries
@@ -65,6 +69,12 @@ double guarded_root(double x, double guard) {
   return x >= guard ? std::sqrt(x) : std::sqrt(guard) + (x - guard) / (2 * std::sqrt(guard));
 }
 
+/// R(q) v by the Hamilton product q ⊗ (0, v) ⊗ q*, for unit q.
+Vec3<double> rotated(const Vec4<double>& q, const Vec3<double>& v) {
+  const Vec4<double> qc(q(0), -q(1), -q(2), -q(3));
+  return hamilton(hamilton(q, Vec4<double>(0, v(0), v(1), v(2))), qc).tail<3>();
+}
+
 /// max(0, d_safe - ‖a - b‖).
 double hinge(const Vec3<double>& a, const Vec3<double>& b, double d_safe) {
   return std::max(0.0, d_safe - (a - b).norm());
@@ -103,9 +113,12 @@ struct Oracle {
   /// position block's trace at the plan's node 0, exceeds
   /// NmpcSettings::perception_trace_limit (set by with_trace_limit).
   double perception_weight = setup.settings.perception_weight;
-  // Residual rows: reference (18 per agent), perception, agent pairs, obstacles.
+  /// Each agent's gate g of the lost-target pull (set by with_pull_gates).
+  std::array<double, K> pull_gate{};
+  // Residual rows: reference (18 per agent), perception, agent pairs, obstacles,
+  // lost-target pull (2 per agent).
   int pair_rows = K * (K - 1) / 2, obstacle_rows = K * setup.settings.max_obstacles;
-  int rows = 18 * K + dim + pair_rows + obstacle_rows;
+  int rows = 18 * K + dim + pair_rows + obstacle_rows + 2 * K;
   bool steps_converged = true;
 
   /// Agent I's state within the stacked state.
@@ -138,6 +151,25 @@ struct Oracle {
     const double limit = setup.settings.perception_trace_limit;
     if (limit > 0 && trace > limit) perception_weight *= (limit / trace) * (limit / trace);
     return trace;
+  }
+
+  /// The lost-target pull's gates for a plan whose node 0 is z0 and the target:
+  /// 1 - σ(κ (cos β - cos θ_g)), β the angle between the ray from the camera
+  /// centre and the camera's optical axis with the body turned level about the
+  /// vertical (heading kept).
+  void with_pull_gates(const Z& z0) {
+    TeamT::for_each_agent([&](auto I) {
+      using A = typename TeamT::template Agent<I>;
+      const Camera& camera = team.cameras[I];
+      const Vec4<double> q = agent_state<I>(z0).template segment<4>(A::iq);
+      const Vec4<double> level = Vec4<double>(q(0), 0, 0, q(3)).normalized();
+      const Vec3<double> axis = rotated(level, camera.mounting.col(2));
+      const Vec3<double> ray = setup.target - (position<I>(z0) + rotated(q.normalized(), camera.offset));
+      const double theta = setup.settings.lost_target_pull.half_angle > 0 ? setup.settings.lost_target_pull.half_angle
+                                                                            : camera.fov_half_angle;
+      const double t = camera.fov_sharpness * (axis.dot(ray) / ray.norm() - std::cos(theta));
+      pull_gate[I] = 1 - 1 / (1 + std::exp(-t));
+    });
   }
 
   /// r(z, u) at one node: every term of the objective but the input's.
@@ -179,6 +211,12 @@ struct Oracle {
         const SphereObstacle& s = setup.obstacles[static_cast<std::size_t>(o)];
         r(row) = sa * hinge(position<I>(z), s.center, s.radius + setup.settings.avoidance.obstacle_margin);
       }
+    });
+    const LostTargetPull& pull = setup.settings.lost_target_pull;
+    TeamT::for_each_agent([&](auto I) {
+      const Vec<double, 2> e = (position<I>(z) - setup.target).template head<2>();
+      const double s = 1 + e.squaredNorm() / (pull.scale * pull.scale);
+      r.segment<2>(row + 2 * I) = std::sqrt(pull.weight * pull_gate[I]) * std::pow(s, -0.25) * e;
     });
     return r;
   }
@@ -249,16 +287,16 @@ struct Oracle {
       c[k + 1] = AB.leftCols(nz) * c[k] + gap;
     }
     // Residual terms, by row groups.
-    const int groups[5] = {0, 18 * K, 18 * K + dim, 18 * K + dim + pair_rows, rows};
-    m.term_H.assign(5, MatrixXd::Zero(nv, nv));
-    m.term_g.assign(5, VectorXd::Zero(nv));
+    const int groups[6] = {0, 18 * K, 18 * K + dim, 18 * K + dim + pair_rows, rows - 2 * K, rows};
+    m.term_H.assign(6, MatrixXd::Zero(nv, nv));
+    m.term_g.assign(6, VectorXd::Zero(nv));
     for (int k = 0; k <= N; ++k) {
       const U& u = us[std::min(k, N - 1)];
       const MatrixXd J = jacobian([&](const Z& z, const U& v) { return residual(z, v); }, zs[k], u);
       MatrixXd G = J.leftCols(nz) * S[k];  // the residual's change per Δu ...
       G.middleCols(std::min(k, N - 1) * nu, nu) += J.rightCols(nu);
       const VectorXd rho = residual(zs[k], u) + J.leftCols(nz) * c[k];  // ... and its value at Δu = 0
-      for (int t = 0; t < 4; ++t) {
+      for (int t = 0; t < 5; ++t) {
         const int r0 = groups[t], n = groups[t + 1] - groups[t];
         m.term_H[t] += G.middleRows(r0, n).transpose() * G.middleRows(r0, n);
         m.term_g[t] += G.middleRows(r0, n).transpose() * rho.segment(r0, n);
@@ -269,12 +307,12 @@ struct Oracle {
       for (int j = 0; j < N; ++j)
         for (int r = 0; r < A::nu; ++r) {
           const int v = j * nu + TeamT::template u_offset<I> + r;
-          m.term_H[4](v, v) += setup.weights[I].input;
-          m.term_g[4](v) += setup.weights[I].input * us[j](TeamT::template u_offset<I> + r);
+          m.term_H[5](v, v) += setup.weights[I].input;
+          m.term_g[5](v) += setup.weights[I].input * us[j](TeamT::template u_offset<I> + r);
         }
     });
-    m.H = m.term_H[0] + m.term_H[1] + m.term_H[2] + m.term_H[3] + m.term_H[4];
-    m.g = m.term_g[0] + m.term_g[1] + m.term_g[2] + m.term_g[3] + m.term_g[4];
+    m.H = m.term_H[0] + m.term_H[1] + m.term_H[2] + m.term_H[3] + m.term_H[4] + m.term_H[5];
+    m.g = m.term_g[0] + m.term_g[1] + m.term_g[2] + m.term_g[3] + m.term_g[4] + m.term_g[5];
     // γ_k = γ̄_k + Δγ_k for k = 1..N: the γ rows of the rollout.
     m.force_rows.setZero(nv, nv);
     m.gamma_predicted.setZero(nv);
@@ -354,6 +392,12 @@ void check_qp(const char* name, const typename Nmpc::TeamType& team, const typen
   std::printf("%s: tr P0 of the plan %.3g m^2, perception weight %.3g of %.3g (trace limit %.3g m^2)\n", name,
               trace_p0, oracle.perception_weight, guarded.settings.perception_weight,
               guarded.settings.perception_trace_limit);
+  typename O::Z z0;
+  z0 << xs[0], ps[0];
+  oracle.with_pull_gates(z0);
+  std::printf("%s: lost-target pull gates %.3f, %.3f\n", name, oracle.pull_gate[0], oracle.pull_gate[1]);
+  CHECK(oracle.pull_gate[0] > 0.1 && oracle.pull_gate[0] < 0.99 && oracle.pull_gate[1] > 0.1 &&
+        oracle.pull_gate[1] < 0.99);  // the gate itself is compared, not only its saturations
   typename O::Z dz0;
   dz0 << x - xs[0], KalmanBucy<typename Nmpc::TargetType>::pack(P) - ps[0];
   const typename O::Model m = oracle.model(xs, ps, us, dz0);
@@ -403,10 +447,10 @@ void check_qp(const char* name, const typename Nmpc::TeamType& team, const typen
   const VectorXd& g = nmpc.qp_gradient();
   CHECK(H.rows() == nv && H.cols() == nv && g.size() == nv);
   const double err_H = relative(H, m.H), err_g = relative(g, m.g);
-  const char* terms[5] = {"reference", "perception", "agent pairs", "obstacles", "input"};
+  const char* terms[6] = {"reference", "perception", "agent pairs", "obstacles", "lost pull", "input"};
   std::printf("%s: |H - H_oracle|/|H_oracle| = %.2e, |g - g_oracle|/|g_oracle| = %.2e (tolerance %.0e)\n", name,
               err_H, err_g, tolerance);
-  for (int t = 0; t < 5; ++t) {
+  for (int t = 0; t < 6; ++t) {
     const double share_H = m.term_H[t].norm() / m.H.norm(), share_g = m.term_g[t].norm() / m.g.norm();
     std::printf("  %-11s share of H %.2e, of g %.2e\n", terms[t], share_H, share_g);
     CHECK(share_H > 10 * tolerance && share_g > 10 * tolerance);  // a term wrong by its size would show
@@ -477,6 +521,11 @@ Setup<TeamT> common_setup() {
   s.settings.avoidance.agent_distance = 1.5;
   s.settings.avoidance.obstacle_margin = 0.5;
   s.settings.max_obstacles = 2;  // one slot left empty
+  // The pull's gate cone (5.7°) narrower than the agents' rays (~13° and ~19°
+  // off the vertical), its scale within the agents' offsets from the target.
+  s.settings.lost_target_pull.weight = 2;
+  s.settings.lost_target_pull.scale = 0.4;
+  s.settings.lost_target_pull.half_angle = 0.1;
   s.weights = {weights(1.0), weights(0.7)};
   s.target = Vec3<double>(0.3, -0.2, 0.0);
   s.obstacles = {SphereObstacle{Vec3<double>(0.5, 0.8, 2.1), 0.3}};

@@ -262,6 +262,12 @@ void invalid_obstacles_and_settings_are_refused() {
   CHECK(refused([&](NmpcSettings& s) { s.variance_guard = inf; }));
   CHECK(refused([&](NmpcSettings& s) { s.information_floor = inf; }));
   CHECK(refused([&](NmpcSettings& s) { s.perception_trace_limit = std::nan(""); }));
+  CHECK(refused([&](NmpcSettings& s) { s.lost_target_pull.weight = std::nan(""); }));
+  CHECK(refused([&](NmpcSettings& s) { s.lost_target_pull.weight = -1; }));
+  CHECK(refused([&](NmpcSettings& s) { s.lost_target_pull.scale = std::nan(""); }));
+  CHECK(refused([&](NmpcSettings& s) { s.lost_target_pull.scale = 0; }));
+  CHECK(refused([&](NmpcSettings& s) { s.lost_target_pull.half_angle = std::nan(""); }));
+  CHECK(refused([&](NmpcSettings& s) { s.lost_target_pull.half_angle = 4; }));
   CHECK(refused([&](NmpcSettings& s) { s.avoidance.weight = inf; }));
   CHECK(refused([&](NmpcSettings& s) { s.quaternion_tolerance = inf; }));
   // Times that would make h or τ underflow, or a period beyond the plan

@@ -227,6 +227,19 @@ struct Camera {
     return planning_visibility_of_ray(q, delta, d2);
   }
 
+  /// Visibility of the target from this camera on the body at (p, q) levelled
+  /// with its heading kept, σ(κ (cos β - cos θ)) with β the angle between the ray
+  /// and the level axis (file comment) and θ = half_angle [rad]; 0 for degenerate input.
+  double level_visibility(const Vec3<double>& p, const Vec4<double>& q, const Vec3<double>& target,
+                          double half_angle) const {
+    const Vec3<double> delta = target - center(p, q);
+    const double d2 = delta.squaredNorm();
+    if (classify(p, q, target, delta, d2) != CameraGeometry::ok) return 0;
+    const Vec3<double> al = rotate_constant(level_quaternion(q), Vec3<double>(mounting.col(2)));
+    const double t = (al.dot(delta) / std::sqrt(d2) - std::cos(half_angle)) * (0.5 * fov_sharpness);
+    return (std::tanh(t) + 1.0) * 0.5;
+  }
+
   /// Information v_plan R⁻¹ [1/m²] that this camera is planned to contribute about the target.
   /// Exactly zero (never NaN) for degenerate geometry; `status`, if given,
   /// receives the classification. Smooth otherwise, so Dual derivatives are exact.

@@ -10,7 +10,8 @@ namespace cotrack {
 /// The cost of the current plan split by term (see ocp/costs.hpp).
 struct NmpcCost {
   double reference = 0, input = 0, perception = 0, avoidance = 0;
-  double total() const { return reference + input + perception + avoidance; }
+  double lost_target_pull = 0;  ///< NmpcSettings::lost_target_pull
+  double total() const { return reference + input + perception + avoidance + lost_target_pull; }
 };
 
 /// What one control step did.

@@ -27,6 +27,9 @@ struct NmpcSettings {
   /// harder towards the predicted target and falls (docs/target_recovery.md). The
   /// scaling keeps that gradient at its size at tr P₀ = limit. ≤ 0: never scaled.
   double perception_trace_limit = 0.02;
+  /// Pull of an agent that has lost the target back over it (LostTargetPull);
+  /// off by default.
+  LostTargetPull lost_target_pull{};
   double variance_guard = 1e-8;    ///< √x is continued linearly below this [m²]
   double information_floor = 1e-6; ///< εI added to the fused information for TraceR [1/m²]
   AvoidanceSettings avoidance{};
@@ -58,6 +61,7 @@ struct NmpcSettings {
     if (sqp_iterations < 1) return "sqp_iterations must be at least 1";
     if (!(perception_weight >= 0) || !std::isfinite(perception_weight)) return "perception_weight must be >= 0";
     if (!std::isfinite(perception_trace_limit)) return "perception_trace_limit must be finite";
+    if (const char* e = lost_target_pull.validate()) return e;
     if (!(variance_guard > 0) || !std::isfinite(variance_guard)) return "variance_guard must be positive and finite";
     if (!(information_floor > 0) || !std::isfinite(information_floor))
       return "information_floor must be positive and finite";

@@ -6,6 +6,7 @@
 // nodes, eq. 4.30 and 4.40); doubling N doubles every term alike.
 
 #include <cmath>
+#include <numbers>
 
 #include "cotrack/math/quaternion.hpp"
 #include "cotrack/math/types.hpp"
@@ -77,6 +78,31 @@ struct AvoidanceSettings {
   double weight = 0.0;          ///< w [1/m²]; 0 switches the soft term off
   double agent_distance = 1.0;  ///< d_safe between two agents' centres [m]
   double obstacle_margin = 0.5; ///< added to an obstacle's radius [m]
+};
+
+/// Pull of an agent that has lost the target back over the target's predicted
+/// position (docs/target_recovery.md). Per agent and node, with e the horizontal
+/// offset of the body from the predicted target [m] and g the gate below:
+///   r = √(w g) e / (1 + ‖e‖²/δ²)^(1/4),   ‖r‖² = w g ‖e‖² / √(1 + ‖e‖²/δ²),
+/// quadratic within δ of the target and linear beyond, so that its gradient is
+/// bounded by about w δ wherever the target is and does not scale with the
+/// covariance. g = 1 - σ(κ (cos β₀ - cos θ_g)) is fixed per step: the share of the
+/// target the agent's camera, levelled (Camera::level_visibility), would miss at
+/// node 0, with κ the camera's fov_sharpness. It is ≈ 0 while the agent is over
+/// the target, so tracking is unchanged, and ≈ 1 once it has strayed.
+struct LostTargetPull {
+  double weight = 0.0;  ///< w [1/m²]; 0 switches the pull off
+  double scale = 1.0;   ///< δ [m]
+  /// θ_g [rad], the gate's cone about the level axis; 0 takes the camera's fov_half_angle.
+  double half_angle = 0.0;
+
+  /// nullptr when valid, else what is wrong.
+  const char* validate() const {
+    if (!(weight >= 0) || !std::isfinite(weight)) return "lost_target_pull.weight must be >= 0 and finite";
+    if (!(scale > 0) || !std::isfinite(scale)) return "lost_target_pull.scale must be > 0 and finite";
+    if (!(half_angle >= 0) || !(half_angle < std::numbers::pi)) return "lost_target_pull.half_angle must be in [0, pi)";
+    return nullptr;
+  }
 };
 
 /// A static spherical obstacle (world frame).

@@ -7,6 +7,7 @@
 //   reference_cost.hpp   each agent's reference residual (Gauss-Newton pieces)
 //   perception_cost.hpp  tr P / det P / tr R rows on the embedded covariance
 //   avoidance_cost.hpp   soft inter-agent and obstacle hinges
+//   lost_target_pull.hpp an agent's pull back over a target it has lost
 //   coupling_rows.hpp    condensing of the perception and avoidance rows
 //   force_rows.hpp       rotor force rows and rate bounds
 //   distance_rows.hpp    hard minimum-distance rows with their slack
@@ -26,6 +27,7 @@
 #include "cotrack/ocp/tracking/coupling_rows.hpp"
 #include "cotrack/ocp/tracking/distance_rows.hpp"
 #include "cotrack/ocp/tracking/force_rows.hpp"
+#include "cotrack/ocp/tracking/lost_target_pull.hpp"
 #include "cotrack/ocp/tracking/perception_cost.hpp"
 #include "cotrack/ocp/tracking/plan.hpp"
 #include "cotrack/ocp/tracking/reference_cost.hpp"
@@ -326,6 +328,14 @@ class TrackingProblem {
   /// reference term needs f and ∂f/∂x (accelerations); node N reuses u_{N-1},
   /// which the accelerations do not depend on (γ is state).
   void node_costs(Workspace<L>& w) const {
+    // The lost-target pull's gates, fixed by node 0 (LostTargetPull).
+    std::array<double, K> gate{};
+    TeamT::for_each_agent([&](auto I) {
+      using A = typename L::template Agent<decltype(I)::value>;
+      const Vec<double, A::nx> x0 = w.x[0].template segment<A::nx>(L::template x_offset<I>);
+      gate[I] = lost_target_gate(settings_.lost_target_pull, team_.cameras[I], x0.template segment<3>(A::ip),
+                                 x0.template segment<4>(A::iq), target_.col(0));
+    });
     for (int k = 0; k <= N; ++k) {
       TeamT::for_each_agent([&](auto I) {
         using A = typename L::template Agent<decltype(I)::value>;
@@ -334,6 +344,9 @@ class TrackingProblem {
         const Vec<double, A::nu> ua = w.u[std::min(k, N - 1)].template segment<A::nu>(L::template u_offset<I>);
         w.reference_cost[k][I] = reference_residual<A>(a.reference[k], a.sqrt_weights, xa,
                                                        team_.template agent<I>().linearize(xa, ua), a.Q[k], a.q[k]);
+        w.pull_cost[k][I] = add_lost_target_pull<A::ip, A::nx>(settings_.lost_target_pull, gate[I],
+                                                               xa.template segment<3>(A::ip), target_.col(k), a.Q[k],
+                                                               a.q[k]);
         if (settings_.perception == PerceptionObjective::TraceR)
           a.info[k] = camera_information(team_.cameras[I], xa.template segment<3>(A::ip),
                                          xa.template segment<4>(A::iq), target_.col(k));
@@ -353,7 +366,10 @@ class TrackingProblem {
   NmpcCost current_cost(const Workspace<L>& w) const {
     NmpcCost c;
     for (int k = 0; k <= N; ++k)
-      for (int i = 0; i < K; ++i) c.reference += w.reference_cost[k][i];
+      for (int i = 0; i < K; ++i) {
+        c.reference += w.reference_cost[k][i];
+        c.lost_target_pull += w.pull_cost[k][i];
+      }
     TeamT::for_each_agent([&](auto I) {
       const auto& a = std::get<I>(w.agents);
       for (int k = 0; k < N; ++k) {

@@ -99,6 +99,7 @@ struct Workspace {
   Eigen::VectorXd coupling_r;     // coupling residual values, (N+1)·rows_per_node
   Eigen::Matrix<double, Eigen::Dynamic, L::np> coupling_p;  // their Jacobian wrt the packed covariance
   std::array<std::array<double, L::K>, N + 1> reference_cost{};
+  std::array<std::array<double, L::K>, N + 1> pull_cost{};  // the lost-target pull's ‖r‖²
 
   /// Sizes the coupling rows' storage for rows_per_node rows per node.
   void size_coupling(int rows_per_node) {
