@@ -57,7 +57,9 @@ int main(int argc, char** argv) {
                                      {"burst", "speed of the 2 s dash at 49 s [m/s] (default 1.4)"},
                                      {"filter_noise", "noise_scale of the constant-velocity IKF (default 0.002)"},
                                      {"weight", "perception weight (default 5e3 for 1 agent, 5e4 for 2)"},
-                                     {"tail", "out-of-view tail of the planning visibility (default 0.5)"}});
+                                     {"tail", "out-of-view tail of the planning visibility (default 0.5)"},
+                                     {"pull", "weight of the lost-target pull [1/m^2] (default: common/tuning.hpp)"},
+                                     {"pull_scale", "scale of the lost-target pull [m] (default: common/tuning.hpp)"}});
   const int agents = static_cast<int>(opt.number("agents", 2));
   if (agents != 1 && agents != 2) {
     std::fprintf(stderr, "--agents must be 1 or 2\n");
@@ -72,6 +74,8 @@ int main(int argc, char** argv) {
   e.filter = FilterModel::ConstantVelocity;
   e.filter_noise = opt.number("filter_noise", 0.002);
   e.nmpc.perception_weight = opt.number("weight", e.nmpc.perception_weight);
+  e.nmpc.lost_target_pull.weight = opt.number("pull", e.nmpc.lost_target_pull.weight);
+  e.nmpc.lost_target_pull.scale = opt.number("pull_scale", e.nmpc.lost_target_pull.scale);
   e.scenario.duration = duration;
   e.scenario.perception_start = perception_start;
   // A walk with a change of velocity every 8 s and a 2 s dash at 49 s (the

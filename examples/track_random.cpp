@@ -87,6 +87,8 @@ Mission fly(int agents, int index, const Options& opt, double duration, bool tra
   e.scenario.seed = m.seed;
   e.filter = FilterModel::ConstantVelocity;
   e.filter_noise = opt.number("filter_noise", 0.002);  // track_moving's
+  e.nmpc.lost_target_pull.weight = opt.number("pull", e.nmpc.lost_target_pull.weight);
+  e.nmpc.lost_target_pull.scale = opt.number("pull_scale", e.nmpc.lost_target_pull.scale);
   e.scenario.duration = duration;
   e.scenario.perception_start = kPerceptionStart;
   sim::RandomSource walk_rng(m.seed * 0xD1B54A32D192ED03ULL + 11);  // a stream apart from the scenario's
@@ -142,6 +144,8 @@ int main(int argc, char** argv) {
                                      {"duration", "simulated seconds per mission (default 60, --short 20)"},
                                      {"filter_noise", "noise_scale of the constant-velocity IKF (default 0.002)"},
                                      {"tail", "out-of-view tail of the planning visibility (default 0.5)"},
+                                     {"pull", "weight of the lost-target pull [1/m^2] (default: common/tuning.hpp)"},
+                                     {"pull_scale", "scale of the lost-target pull [m] (default: common/tuning.hpp)"},
                                      {"traces", "1: also write every mission's trace (default 0)"}});
   const int seeds = static_cast<int>(opt.number("seeds", opt.short_run ? 3 : 50));
   const int agents_option = static_cast<int>(opt.number("agents", 0));

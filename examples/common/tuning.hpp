@@ -49,6 +49,14 @@
 // the target after the dash and never regained it (seed 1), with 0.2 one
 // quadrotor kept it but one of two did not, with 0.35 two kept it with seed 1
 // but not seed 2; with 0.5 neither team lost it (seeds 1-3 for two, 1-2 for one).
+//
+// Lost-target pull w = 3 /m², δ = 1 m (NmpcSettings::lost_target_pull, off in
+// the library; docs/target_recovery.md). It pulls an agent whose level camera
+// would not see the predicted target back over it, with a gradient of at most
+// about w δ per node whatever tr P is. track_random --seeds 12: with w = 1,
+// 5 losses of one quadrotor and 1 of two were never regained; with 3 and 10
+// none, every loss regained within 1.7 s. track_moving is unchanged by it (no
+// loss there, rms within 0.1 %).
 
 #include <cotrack/model/camera.hpp>
 #include <cotrack/ocp/costs.hpp>
@@ -77,12 +85,19 @@ inline constexpr double kFovHalfAngle = 60 * std::numbers::pi / 180;
 /// ε of the examples' cameras' planning visibility tail (see file comment).
 inline constexpr double kOutOfViewTail = 0.5;
 
+/// w [1/m²] of the examples' lost-target pull (see file comment).
+inline constexpr double kLostTargetPullWeight = 3.0;
+/// δ [m] of the examples' lost-target pull (see file comment).
+inline constexpr double kLostTargetPullScale = 1.0;
+
 /// NMPC settings of the examples: thesis horizon (T = 1 s, N = 20, period 50 ms),
-/// RTI, trace-of-P perception with perception_weight(agents).
+/// RTI, trace-of-P perception with perception_weight(agents), the lost-target pull.
 inline cotrack::NmpcSettings nmpc_settings(int agents) {
   cotrack::NmpcSettings s;
   s.perception = cotrack::PerceptionObjective::TraceP;
   s.perception_weight = perception_weight(agents);
+  s.lost_target_pull.weight = kLostTargetPullWeight;
+  s.lost_target_pull.scale = kLostTargetPullScale;
   return s;
 }
 
