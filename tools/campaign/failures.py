@@ -9,9 +9,9 @@ only:
   3 s, as the campaign's summary counts it), missions with a loss never
   regained, with a failed or capped step, and the median of the missions'
   median tr P;
-- per drawn quantity (target speed, wind, latency, dropout, ...): tracking
-  success in each third of its range, so that a quantity the failures share
-  shows as a success rate that falls from the first third to the last.
+- per team and drawn quantity (target speed, wind, latency, dropout, ...):
+  tracking success in each third of its range, so that a quantity the
+  failures share shows as a success rate that falls from one third to the next.
 """
 
 import csv
@@ -56,8 +56,11 @@ def by_team(missions):
               f"{capped:11d} {trp:10.3g}")
 
 
-def by_quantity(missions):
-    print("\ntracking success by third of each drawn quantity (moving targets only):")
+def by_quantity(missions, team):
+    """Per team: the per-agent extremes (latency_max, mass_scale_min, ...) are
+    taken over the team's agents, so across teams they mostly sort by size."""
+    print(f"\n{team}: tracking success by third of each drawn quantity (moving targets only):")
+    missions = [m for m in missions if m["team"] == team]
     moving = [m for m in missions if m["static_target"] == "0"]
     for name, unit in DRAWN:
         ms = sorted(moving, key=lambda m: float(m[name]))
@@ -81,7 +84,8 @@ def main():
     if not missions:
         sys.exit(f"{folder / 'campaign.csv'}: no completed mission")
     by_team(missions)
-    by_quantity(missions)
+    for team in sorted({m["team"] for m in missions}):
+        by_quantity(missions, team)
 
 
 if __name__ == "__main__":
