@@ -18,7 +18,15 @@ if(COTRACK_BUILD_TESTS)
   add_test(NAME campaign_short
     COMMAND campaign --missions 100 --short --check --threads 2
             --out ${CMAKE_CURRENT_BINARY_DIR}/test_out/campaign)
-  set_tests_properties(campaign_short PROPERTIES TIMEOUT 600 LABELS campaign)
+  set_tests_properties(campaign_short PROPERTIES TIMEOUT 600 LABELS campaign FIXTURES_SETUP campaign_short_csv)
+  # failures.py reads campaign_short's CSV: every mission counted in its "all" row.
+  find_package(Python3 COMPONENTS Interpreter QUIET)
+  if(Python3_Interpreter_FOUND)
+    add_test(NAME campaign_failures_table
+      COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/failures.py ${CMAKE_CURRENT_BINARY_DIR}/test_out/campaign)
+    set_tests_properties(campaign_failures_table PROPERTIES LABELS campaign FIXTURES_REQUIRED campaign_short_csv
+                         PASS_REGULAR_EXPRESSION "\nall +100 [^\n]*\n")
+  endif()
   # Each zero-tolerance check must be able to fail: a fault planted in 2 of 6
   # one-second missions (campaign --fault) must be counted in the summary and
   # fail the result at campaign_short's settings; the crashing kinds must not
