@@ -52,13 +52,15 @@ struct CampaignOptions {
   double duration = 0;  ///< 0: 20 s, --short 5 s
   double distance_tolerance = 0;  ///< --check fails on distance violations deeper than this [m]
   double back_off = MissionSpec{}.distance_back_off;  ///< --back-off M (MissionSpec::distance_back_off)
+  unsigned nominal = 0;  ///< --nominal GROUPS (NominalGroup bits, make_nominal)
   TestFault fault = TestFault::None;
 };
 
 [[noreturn]] void usage(const char* argv0, int code) {
   std::printf("Randomised closed-loop mission campaign (issue 20, docs/campaign.md)\n\n"
               "usage: %s [--missions M] [--first I] [--out DIR] [--seed S] [--short] [--check] [--threads T]\n"
-              "          [--duration SECONDS] [--distance-tolerance M] [--back-off M] [--dump-qp DIR] [--fault KIND]\n"
+              "          [--duration SECONDS] [--distance-tolerance M] [--back-off M] [--nominal GROUPS]\n"
+              "          [--dump-qp DIR] [--fault KIND]\n"
               "  --missions M   number of missions (default 100)\n"
               "  --first I      fly missions I .. I+M-1 of the seed (default 0)\n"
               "  --out DIR      output folder (default out/campaign)\n"
@@ -71,6 +73,8 @@ struct CampaignOptions {
               "                 (default 0; the summary counts every violation either way)\n"
               "  --back-off M   the NMPC's distance rows plan M beyond d_min and the obstacle margin\n"
               "                 (default 0.1 m; violations are counted against d_min)\n"
+              "  --nominal G,..  fly the same missions with these drawn groups reset to nominal:\n"
+              "                 scales (mass, inertia, rotor coefficients), lag, wind, sensors, injections\n"
               "  --dump-qp DIR  write the QPs of each mission's first capped or failed steps to DIR\n"
               "  --fault KIND   test only: throw|abort|segfault|nonfinite|bound|distance|unanswered in every\n"
               "                 third mission, to see the campaign isolate and count it\n",
@@ -98,6 +102,18 @@ CampaignOptions parse(int argc, char** argv) {
     else if (a == "--duration") o.duration = std::strtod(value().c_str(), nullptr);
     else if (a == "--distance-tolerance") o.distance_tolerance = std::strtod(value().c_str(), nullptr);
     else if (a == "--back-off") o.back_off = std::strtod(value().c_str(), nullptr);
+    else if (a == "--nominal") {
+      const std::string list = value() + ",";
+      for (std::size_t start = 0, comma; (comma = list.find(',', start)) != std::string::npos; start = comma + 1) {
+        const std::string g = list.substr(start, comma - start);
+        if (g == "scales") o.nominal |= kNominalScales;
+        else if (g == "lag") o.nominal |= kNominalLag;
+        else if (g == "wind") o.nominal |= kNominalWind;
+        else if (g == "sensors") o.nominal |= kNominalSensors;
+        else if (g == "injections") o.nominal |= kNominalInjections;
+        else usage(argv[0], 2);
+      }
+    }
     else if (a == "--fault") {
       const std::string f = value();
       if (f == "throw") o.fault = TestFault::Throw;
@@ -289,6 +305,7 @@ int main(int argc, char** argv) {
         MissionSpec spec = draw_mission(opt.seed, opt.first + i, opt.duration);
         spec.dump_qp_dir = opt.dump_qp;
         spec.distance_back_off = opt.back_off;
+        make_nominal(spec, opt.nominal);
         if (opt.fault != TestFault::None && i % 3 == 0) {
           spec.fault = opt.fault;
           if (spec.fault == TestFault::UnansweredInput) {

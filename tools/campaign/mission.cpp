@@ -110,6 +110,23 @@ MissionSpec draw_mission(std::uint64_t seed, int index, double duration) {
   return s;
 }
 
+void make_nominal(MissionSpec& spec, unsigned groups) {
+  for (AgentDraw& a : spec.agents) {
+    if (groups & kNominalScales) {
+      a.mass_scale = 1.0;
+      a.inertia_scale.setOnes();
+      a.thrust_scale.fill(1.0);
+      a.drag_scale = 1.0;
+    }
+    if (groups & kNominalLag) a.rotor_time_constant = 0.0;
+    if (groups & kNominalSensors) a.latency = a.dropout = 0.0;
+  }
+  if (groups & kNominalWind) spec.wind.setZero();
+  if (groups & kNominalSensors)
+    spec.position_noise = spec.velocity_noise = spec.attitude_noise = spec.outlier_probability = 0.0;
+  if (groups & kNominalInjections) spec.injections.clear();
+}
+
 MissionResult fly_mission(const MissionSpec& spec) {
   MissionResult r;
   switch (spec.team) {

@@ -198,4 +198,18 @@ MissionResult fly_mission(const MissionSpec& spec);
 /// (reproducible: the same pair gives the same mission). `duration` [s].
 MissionSpec draw_mission(std::uint64_t seed, int index, double duration);
 
+/// Groups of drawn quantities that `make_nominal` resets (campaign --nominal).
+enum NominalGroup : unsigned {
+  kNominalScales = 1u << 0,      ///< mass, inertia, rotor thrust and drag scales to 1
+  kNominalLag = 1u << 1,         ///< rotor time constant to 0
+  kNominalWind = 1u << 2,        ///< wind to 0
+  kNominalSensors = 1u << 3,     ///< latency, dropout, state noise and outliers to 0
+  kNominalInjections = 1u << 4,  ///< no injected bad inputs
+};
+
+/// Resets the quantities of `groups` (NominalGroup bits) to nominal, leaving
+/// every other draw of the mission as it was: one cause at a time can be
+/// taken out of the same missions.
+void make_nominal(MissionSpec& spec, unsigned groups);
+
 }  // namespace cotrack_campaign
