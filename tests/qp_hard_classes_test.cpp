@@ -579,6 +579,7 @@ void test_fuzzed_extreme_scale() {
   };
   QpProblem p;
   CHECK(cotrack::read_qp_file(data_dir() + "fuzz_solved_with_violated_row.qp", p).ok());
+  CHECK(p.num_variables() == 160);  // the finding's file, not a silently skipped case
   if (p.num_variables() == 160) {
     ActiveSetQp<> s(p.num_variables(), p.num_constraints());
     const QpInfo info = s.solve(p.H, p.g, p.A, p.lb, p.ub, p.lbA, p.ubA);
@@ -594,6 +595,7 @@ void test_fuzzed_extreme_scale() {
   }
   QpProblem q;
   CHECK(cotrack::read_qp_file(data_dir() + "fuzz_false_infeasible_160_variables.qp", q).ok());
+  CHECK(q.num_variables() == 160);
   if (q.num_variables() == 160) {
     ActiveSetQp<> s(q.num_variables(), q.num_constraints());
     const QpInfo info = s.solve(q.H, q.g, q.A, q.lb, q.ub, q.lbA, q.ubA);
