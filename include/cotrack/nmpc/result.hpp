@@ -35,6 +35,11 @@ struct NmpcResult {
   /// The largest violation of the linearised distance rows that the QP accepted
   /// (its slack) [m]; 0 when the rows could be met.
   double distance_violation = 0;
+  /// True when the step's first plan left the envelope of NmpcSettings::plan_rate_limit
+  /// and plan_speed_limit (a diverging iteration) and the step was solved again
+  /// from a fresh plan; the other fields describe that second solve (qp_iterations
+  /// and qp_us count both).
+  bool plan_reset = false;
   NmpcCost cost{};                 ///< at the last linearisation point
   double step_norm = 0;            ///< ‖Δu‖ of the last QP step
   double prepare_us = 0;           ///< time in preparation (shift, linearise, condense) [µs]

@@ -32,6 +32,15 @@ struct NmpcSettings {
   /// A solved QP whose plan misses a rotor-force row by more than this [N] is
   /// reported as QpInaccurate.
   double plan_force_tolerance = 1e-6;
+  /// Divergence guard: a plan that, after its step, has some agent at some node
+  /// turning faster than plan_rate_limit [rad/s] or moving faster than
+  /// plan_speed_limit [m/s] is dropped, and the step is solved again from a fresh
+  /// plan (TrackingProblem::initialize: rotor forces ramped towards hover). Under
+  /// model mismatch the real-time iteration can drift into plans that spin and
+  /// then overflow (docs/campaign.md); no plan of the nominal examples comes
+  /// near 60 rad/s or 40 m/s. +inf turns the guard off.
+  double plan_rate_limit = 60.0;
+  double plan_speed_limit = 40.0;
   /// QP settings; the iteration cap bounds the worst-case step time (a capped QP
   /// returns its best iterate, clipped to the bounds, flagged QpIterationLimit).
   QpSettings qp = [] {
@@ -63,6 +72,8 @@ struct NmpcSettings {
       return "quaternion_tolerance must be positive and finite";
     if (!(plan_force_tolerance > 0) || !std::isfinite(plan_force_tolerance))
       return "plan_force_tolerance must be positive and finite";
+    if (!(plan_rate_limit > 0) || !(plan_speed_limit > 0))
+      return "plan_rate_limit and plan_speed_limit must be positive (+inf: no guard)";
     return qp.validate();
   }
 };

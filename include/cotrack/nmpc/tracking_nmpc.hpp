@@ -267,7 +267,21 @@ NmpcResult TrackingNmpc<TeamT, Target, N>::feedback(const State& x0_in, const Co
   if (input_status != NmpcStatus::Ok) return reject(x0_in, input_status, result, t0);
 
   problem_.clear_relaxations();
-  const auto report = rti_.feedback(problem_, m, problem_.settings().sqp_iterations);
+  auto report = rti_.feedback(problem_, m, problem_.settings().sqp_iterations);
+  // Divergence guard (NmpcSettings::plan_rate_limit): a plan that left the
+  // physical envelope is not iterated on; the step starts again from a fresh plan.
+  const bool applied = report.status == RtiStatus::Ok || report.status == RtiStatus::QpIterationLimit ||
+                       report.status == RtiStatus::QpInaccurate;
+  if (applied && !problem_.plan_within(problem_.settings().plan_rate_limit, problem_.settings().plan_speed_limit)) {
+    const double first_qp_us = report.qp_us;
+    const int first_iterations = report.qp_iterations;
+    rti_.reset();
+    problem_.clear_relaxations();
+    report = rti_.feedback(problem_, m, problem_.settings().sqp_iterations);
+    report.qp_us += first_qp_us;
+    report.qp_iterations += first_iterations;
+    result.plan_reset = true;
+  }
   result.qp_status = report.qp_status;
   result.qp_iterations = report.qp_iterations;
   result.sqp_iterations = report.sqp_iterations;

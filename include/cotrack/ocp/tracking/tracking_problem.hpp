@@ -117,14 +117,24 @@ class TrackingProblem {
 
   // ------------------------------------------------ the real-time iteration's interface
 
-  /// First guess by forward simulation from the measurement with every rotor
-  /// force held (u = 0): no multiple-shooting gaps.
+  /// First guess by forward simulation from the measurement, each rotor force
+  /// ramped towards its hover force as fast as the rate bounds allow (held, u =
+  /// 0, when it is there already, as at a start from hover): no
+  /// multiple-shooting gaps. Holding the forces of a state caught mid-manoeuvre
+  /// would hold its torque for the whole horizon, a spinning first guess.
   void initialize(const Measurement& m) {
     Workspace<L>& w = *ws_;
     w.x[0] = m.x0;
     w.p[0] = m.p0;
-    for (auto& u : w.u) u.setZero();
-    forward_simulate(team_, covariance_, target_, h_, w);
+    for (int k = 0; k < N; ++k) {
+      w.u[k] = rates_towards_hover(w.x[k]);
+      L::Step::step(team_, covariance_, w.x[k], w.u[k], w.p[k], target_.col(k + 1), h_, w.step);
+      TeamT::for_each_agent([&](auto I) {
+        w.x[k + 1].template segment<L::template Agent<decltype(I)::value>::nx>(L::template x_offset<I>) =
+            std::get<I>(w.step.agents).x_next;
+      });
+      w.p[k + 1] = w.step.p_next;
+    }
   }
   /// Moves the plan forward by one control period τ.
   void shift() { shift_plan(team_, covariance_, target_, h_, tau_, *ws_); }
@@ -287,6 +297,20 @@ class TrackingProblem {
   /// NmpcSettings::plan_force_tolerance (before take_step moved it onto them).
   bool step_accurate() const { return !force_rows_missed_; }
 
+  /// True if at every node every agent's body rate is within rate_limit
+  /// [rad/s] and its speed within speed_limit [m/s] (NmpcSettings::plan_rate_limit).
+  bool plan_within(double rate_limit, double speed_limit) const {
+    bool ok = true;
+    for (const State& x : ws_->x)
+      TeamT::for_each_agent([&](auto I) {
+        using A = typename L::template Agent<decltype(I)::value>;
+        constexpr int off = L::template x_offset<I>;
+        ok = ok && x.template segment<3>(off + A::iw).norm() <= rate_limit &&
+             x.template segment<3>(off + A::iv).norm() <= speed_limit;
+      });
+    return ok;
+  }
+
   /// Cost of the plan at the last linearisation.
   const NmpcCost& cost() const { return cost_; }
   /// Resets relaxations() (at the start of a feedback).
@@ -368,6 +392,21 @@ class TrackingProblem {
       c.avoidance += w.coupling_r.segment(row0 + perception, rows_per_node_ - perception).squaredNorm();
     }
     return c;
+  }
+
+  /// Per rotor, (hover force − γ) / h clipped to the rate bounds: the rates
+  /// that bring the forces of state x to hover soonest [N/s].
+  Input rates_towards_hover(const State& x) const {
+    Input u;
+    TeamT::for_each_agent([&](auto I) {
+      using A = typename L::template Agent<decltype(I)::value>;
+      constexpr int off = L::template u_offset<I>;
+      const auto gamma = x.template segment<A::nu>(L::template x_offset<I> + A::ig);
+      u.template segment<A::nu>(off) = ((limits_.hover.template segment<A::nu>(off) - gamma) / h_)
+                                           .cwiseMax(limits_.rate_min.template segment<A::nu>(off))
+                                           .cwiseMin(limits_.rate_max.template segment<A::nu>(off));
+    });
+    return u;
   }
 
   /// The least s ≥ 0 with which the step du_ meets every distance row [m].
