@@ -2,6 +2,7 @@
 // Settings of the tracking NMPC (TrackingNmpc), validated once at construction.
 
 #include <cmath>
+#include <limits>
 
 #include "cotrack/ocp/costs.hpp"
 #include "cotrack/ocp/distance_constraints.hpp"
@@ -20,6 +21,15 @@ struct NmpcSettings {
   /// table 6.1's position weight 0.01 [1/m²] and tr P ~ 1e-3 m², w ~ 1e2..1e3 makes
   /// the agents trade metres of reference error for better estimates.
   double perception_weight = 100.0;
+  /// Largest perception cost per node at the plan's initial covariance P0: where
+  /// w tr P0 (TraceP; w det(P0)^(1/dim) for DeterminantP) exceeds it, the weight
+  /// is lowered to budget / tr P0 for that step. A weight tuned for a tracked
+  /// target (w tr P ≈ 4 per node in the examples) makes the term 10⁴ per node
+  /// once the target is lost (tr P ≈ 1-10 m²), and under model mismatch the
+  /// Gauss-Newton steps it drives diverge. Off (+inf) by default: a budget of 40
+  /// or 200 removed every capped and failed QP of the campaign but also most
+  /// regains of a lost target (docs/campaign.md, "The divergence guard").
+  double perception_budget = std::numeric_limits<double>::infinity();
   double variance_guard = 1e-8;    ///< √x is continued linearly below this [m²]
   double information_floor = 1e-6; ///< εI added to the fused information for TraceR [1/m²]
   AvoidanceSettings avoidance{};
@@ -59,6 +69,7 @@ struct NmpcSettings {
     if (control_period > horizon) return "control_period must not exceed the horizon";
     if (sqp_iterations < 1) return "sqp_iterations must be at least 1";
     if (!(perception_weight >= 0) || !std::isfinite(perception_weight)) return "perception_weight must be >= 0";
+    if (!(perception_budget > 0)) return "perception_budget must be positive (+inf: no budget)";
     if (!(variance_guard > 0) || !std::isfinite(variance_guard)) return "variance_guard must be positive and finite";
     if (!(information_floor > 0) || !std::isfinite(information_floor))
       return "information_floor must be positive and finite";

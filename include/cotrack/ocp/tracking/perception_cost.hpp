@@ -60,13 +60,31 @@ Mat3<S> inverse3(const Mat3<S>& M) {
   return adj / det;
 }
 
-/// Writes node k's perception rows, starting at row row0 of the coupling
-/// storage. TraceR needs each agent's camera information at the node (AgentWork::info).
+/// The perception weight in force for a plan whose covariance at node 0 is p0:
+/// NmpcSettings::perception_weight w, lowered to budget / c(p0) where w c(p0)
+/// exceeds NmpcSettings::perception_budget (c = tr P or det(P)^(1/dim); TraceR,
+/// whose R does not follow P, keeps w). p0 does not depend on the inputs, so the
+/// objective stays a smooth function of them.
 template <class L>
-void perception_rows(const NmpcSettings& settings, Workspace<L>& w, int k, int row0) {
+double perception_weight_at(const NmpcSettings& settings, const typename L::Packed& p0) {
+  using Covariance = typename L::Covariance;
+  double c = 0;
+  if (settings.perception == PerceptionObjective::TraceP)
+    for (int i = 0; i < L::dim; ++i) c += p0(Covariance::diagonal_index(i));
+  else if (settings.perception == PerceptionObjective::DeterminantP)
+    c = geometric_mean_eigenvalue<double, L::dim>(Covariance::template unpack<double>(p0));
+  const double w = settings.perception_weight;
+  return c > 0 && w * c > settings.perception_budget ? settings.perception_budget / c : w;
+}
+
+/// Writes node k's perception rows with weight `weight` (perception_weight_at),
+/// starting at row row0 of the coupling storage. TraceR needs each agent's
+/// camera information at the node (AgentWork::info).
+template <class L>
+void perception_rows(const NmpcSettings& settings, double weight, Workspace<L>& w, int k, int row0) {
   using Covariance = typename L::Covariance;
   constexpr int dim = L::dim, np = L::np;
-  const double sw = std::sqrt(settings.perception_weight);
+  const double sw = std::sqrt(weight);
   switch (settings.perception) {
     case PerceptionObjective::None: break;
     case PerceptionObjective::TraceP: {

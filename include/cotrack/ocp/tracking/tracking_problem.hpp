@@ -367,9 +367,10 @@ class TrackingProblem {
     w.coupling_r.setZero();
     w.coupling_p.setZero();
     std::apply([](auto&... a) { (a.coupling_z.setZero(), ...); }, w.agents);
+    const double weight = perception_weight_at<L>(settings_, w.p[0]);
     for (int k = 0; k <= N; ++k) {
       const int row0 = k * rows_per_node_;
-      perception_rows(settings_, w, k, row0);
+      perception_rows(settings_, weight, w, k, row0);
       if (settings_.avoidance.weight > 0) avoidance_rows(settings_.avoidance, obstacles_, w, k, row0 + L::perception_rows);
     }
   }
