@@ -47,8 +47,7 @@ struct NmpcSettings {
   /// plan_speed_limit [m/s] is dropped, and the step is solved again from a fresh
   /// plan (TrackingProblem::initialize: rotor forces ramped towards hover). Under
   /// model mismatch the real-time iteration can drift into plans that spin and
-  /// then overflow (docs/campaign.md); no plan of the nominal examples comes
-  /// near 60 rad/s or 40 m/s. +inf turns the guard off.
+  /// then overflow (docs/campaign.md). +inf turns the guard off.
   double plan_rate_limit = 60.0;
   double plan_speed_limit = 40.0;
   /// QP settings; the iteration cap bounds the worst-case step time (a capped QP
