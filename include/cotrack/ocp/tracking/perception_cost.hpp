@@ -60,28 +60,31 @@ Mat3<S> inverse3(const Mat3<S>& M) {
   return adj / det;
 }
 
-/// The weight of the covariance objectives (TraceP, DeterminantP): w, or
-/// w (limit / tr P₀)² once tr P₀, the trace of the position block of P at node 0,
-/// exceeds NmpcSettings::perception_trace_limit.
+/// The weight of node k's perception rows for a plan whose covariance at node 0
+/// is p0: NmpcSettings::perception_weight w, or, for TraceP and DeterminantP,
+/// w (limit / tr P₀)² once tr P₀, the trace of p0's position block, exceeds
+/// NmpcSettings::perception_trace_limit. p0 does not depend on the inputs, so the
+/// objective stays a smooth function of them; computed once per linearisation.
 template <class L>
-double covariance_objective_weight(const NmpcSettings& settings, const Workspace<L>& w) {
+double perception_weight_at(const NmpcSettings& settings, const typename L::Packed& p0) {
+  const double w = settings.perception_weight;
   const double limit = settings.perception_trace_limit;
+  if (settings.perception == PerceptionObjective::TraceR || !(limit > 0)) return w;
   double trace = 0;
-  for (int i = 0; i < 3; ++i) trace += w.p[0](L::Covariance::diagonal_index(i));
-  if (!(limit > 0) || !(trace > limit)) return settings.perception_weight;
+  for (int i = 0; i < 3; ++i) trace += p0(L::Covariance::diagonal_index(i));
+  if (!(trace > limit)) return w;
   const double ratio = limit / trace;
-  return settings.perception_weight * ratio * ratio;
+  return w * ratio * ratio;
 }
 
-/// Writes node k's perception rows, starting at row row0 of the coupling
-/// storage. TraceR needs each agent's camera information at the node (AgentWork::info).
+/// Writes node k's perception rows with weight `weight` (perception_weight_at),
+/// starting at row row0 of the coupling storage. TraceR needs each agent's
+/// camera information at the node (AgentWork::info).
 template <class L>
-void perception_rows(const NmpcSettings& settings, Workspace<L>& w, int k, int row0) {
+void perception_rows(const NmpcSettings& settings, double weight, Workspace<L>& w, int k, int row0) {
   using Covariance = typename L::Covariance;
   constexpr int dim = L::dim, np = L::np;
-  const double sw = std::sqrt(settings.perception == PerceptionObjective::TraceR
-                                  ? settings.perception_weight
-                                  : covariance_objective_weight(settings, w));
+  const double sw = std::sqrt(weight);
   switch (settings.perception) {
     case PerceptionObjective::None: break;
     case PerceptionObjective::TraceP: {
