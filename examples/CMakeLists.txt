@@ -55,15 +55,19 @@ foreach(entry IN LISTS COTRACK_EXAMPLES)
 endforeach()
 
 # Shortened runs that assert each experiment's qualitative result (--check
-# exits non-zero with a message when it does not hold). A few seconds of
-# simulated time each; outputs go to the build tree.
+# exits non-zero with a message when it does not hold); outputs go to the build
+# tree. The chapter-6 targets of issue 21 with the examples' one camera: the
+# single quadrotor within 0.2 m above the target from 15 s on, the pair back
+# after 4 of 4 pushes with |ray dot| <= 0.2 (the full 80 s), ratio_1_over_2 and
+# static d/c >= 10, and track_moving over its full 60 s (the dash at 49 s
+# included) with every loss regained and the target in view >= 98 % of the time.
 if(COTRACK_BUILD_TESTS)
   set(example_runs
     "optimal_config_single\;optimal_config_single"
     "optimal_config_dual\;optimal_config_dual"
     "one_vs_two\;one_vs_two"
-    "track_moving_1\;track_moving\;--agents\;1"
-    "track_moving_2\;track_moving\;--agents\;2"
+    "track_moving_1\;track_moving\;--agents\;1\;--duration\;60"
+    "track_moving_2\;track_moving\;--agents\;2\;--duration\;60"
     "track_random\;track_random"
     "timing\;timing"
     "heterogeneous\;heterogeneous")

@@ -46,6 +46,17 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
 
+// The camera this example was tuned with, before the chapter-6 examples shared
+// examples_camera() (common/tuning.hpp): distance growth 10, 60° half angle,
+// out-of-view tail kOutOfViewTail. Not yet re-tuned for the shared camera.
+Camera pinhole_camera() {
+  Camera c;
+  c.variance_growth = 10;
+  c.fov_half_angle = kFovHalfAngle;
+  c.out_of_view_tail = kOutOfViewTail;
+  return c;
+}
+
 Camera quad_camera() {
   Camera c = pinhole_camera();
   c.f_xy *= 0.5;

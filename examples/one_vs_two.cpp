@@ -1,35 +1,38 @@
 // Thesis section 6.3, figures 6.9-6.10 and table 6.2: does the NMPC use a second
 // quadrotor to reach a lower target covariance?
 //
-// Part 1 (closed loop, figure 6.9): one quadrotor, then two, with the camera of
-// optimal_config_single (variances ∝ d², common/tuning.hpp), perception on
+// Part 1 (closed loop, figure 6.9): one quadrotor, then two, with the examples'
+// camera (below), perception on
 // after 2 s of hover, horizontal references freed; means of the filter's tr P
 // (the IKF) and of the NMPC's embedded covariance one interval ahead, over the
 // last part of the run once the agents have settled. The thesis: IKF and
 // embedded filter agree, two quadrotors improve the mean tr P by an order of
 // magnitude (1.59e-2 → 1.24e-3, ratio 12.8).
 //
-// What our model allows: with f_z = 100 f_xy a single camera's tr Λ^{-1/2} is
-// 2√f_xy + √f_z, dominated by depth; the best pair removes the depth term but
-// sits farther away (d² grows the variances), so the steady-state ratio is
-// ≈ 3.6 here (4.4 with constant variances), printed as expected_ratio by the
-// one-dimensional search of common/optimal_geometry.hpp; an order of magnitude
-// would need f_z/f_xy ≈ 1000 (ratio 10 by the same search). The IKF's ratio
-// comes out higher (≈ 4.5): with two agents every axis is precise and the
-// 20 Hz discrete filter beats its continuous model by ~20 % (the embedded
-// filter's ratio stays at ≈ 3.7). The check asserts ratio_1_over_2 > 3.
+// The camera (common/tuning.hpp, the one every chapter-6 example uses) is a
+// marker camera: depth variance 300 times the lateral one, the depth worse off
+// the image centre, both worse for a tag seen obliquely. The one-versus-two
+// ratio is set by the depth-to-lateral ratio: one camera's tr P is dominated
+// by depth, the best pair's (opposite sides, rays near orthogonal) by the
+// lateral variances. The IKF's ratio comes out at ≈ 12 (the thesis: 12.8);
+// the embedded filter's is lower (≈ 7.6, close to the model steady state that
+// common/optimal_geometry.hpp prints as expected_ratio, 6.9): with two agents
+// every axis is precise and q·dt is no longer small against the lateral
+// variance, where the 20 Hz discrete filter does much better than its
+// continuous model (the pair's embedded tr P is 1.66 times the IKF's). The
+// check asserts ratio_1_over_2 >= 10.
 //
 // Part 2 (figure 6.10, table 6.2 "static test"): agents held still 1 m above
 // ground, the IKF alone over 60 s: (a) one level quadrotor over the target,
 // (b) one shifted 1 m along x, (c) two level quadrotors at x = ±1 m, (d) the same
-// two tilted 45° so the target is on their optical axes. Our camera's R depends
-// on the distance only, not on where in the image the target is or how oblique
-// it is, so (c) and (d) coincide here; the thesis measured (d) 2.75× worse in
-// tr R because its tag was seen obliquely, an effect our model leaves out.
+// two tilted 45° so the target is on their optical axes. The camera's R grows
+// with the obliqueness of the tag's plane against the image plane (0 in c, 45°
+// in d), so d is far worse than c although the target is centred in d's images;
+// the check asserts static d/c >= 10 (the thesis: 31.7).
 //
 // Output: one_vs_two.csv (t, tr P series), one_vs_two_1.csv and one_vs_two_2.csv
 // (each closed loop for the replay page, docs/viewer.md), static_setups.csv (table 6.2 rows),
-// and the summary mean_trP_1, mean_trP_2, ratio_1_over_2, static_a..d_trP.
+// and the summary mean_trP_1, mean_trP_2, ratio_1_over_2, static_a..d_trP, static_d_over_c.
 
 #include <cmath>
 #include <cstdio>
@@ -64,7 +67,7 @@ Series closed_loop(TeamKind team, const Options& opt, double duration) {
   starts.resize(static_cast<std::size_t>(team_size(team)));
   for (const auto& p : starts) {
     e.scenario.agents.push_back(free_agent(p));
-    e.cameras.push_back(pinhole_camera());
+    e.cameras.push_back(examples_camera());
   }
   // The run itself, for the replay page: one_vs_two_<agents>.csv (docs/viewer.md).
   std::vector<std::string> cols = {"t"};
@@ -99,7 +102,7 @@ struct StaticResult {
 
 StaticResult static_setup(const std::vector<std::pair<Vec3<double>, Vec4<double>>>& poses, double duration,
                           std::uint64_t seed) {
-  const Camera camera = pinhole_camera();
+  const Camera camera = examples_camera();
   std::vector<sim::CameraSimulator> cams;
   for (std::size_t i = 0; i < poses.size(); ++i) cams.emplace_back(camera, int(i), sim::CameraImperfections{}, seed + i);
   IntermittentKF<ConstantPosition> kf(ConstantPosition{.noise_scale = kTargetNoise},
@@ -147,7 +150,7 @@ int main(int argc, char** argv) {
   csv.close();
   const double m1 = mean(tail(one, one.ikf, settled)), m2 = mean(tail(two, two.ikf, settled));
   const double n1 = mean(tail(one, one.nmpc, settled)), n2 = mean(tail(two, two.nmpc, settled));
-  const PairOptimum optimum = best_pair(pinhole_camera(), pinhole_camera(), kHeight);
+  const PairOptimum optimum = best_pair(examples_camera(), examples_camera(), kHeight);
   std::printf("closed loop, t >= %.0f s: mean tr P  IKF: 1 quad %.3e, 2 quads %.3e;  NMPC embedded: %.3e, %.3e\n",
               settled, m1, m2, n1, n2);
   std::printf("model steady state (Kalman-Bucy, opposite sides at %.2f m): expected ratio %.2f\n", optimum.radius,
@@ -188,12 +191,17 @@ int main(int argc, char** argv) {
   s.add("static_b_trP", b.trP);
   s.add("static_c_trP", c.trP);
   s.add("static_d_trP", d.trP);
-  s.expect(m1 / m2 > 3, "two quadrotors reach a mean tr P more than 3 times lower than one");
+  s.add("static_d_over_c", d.trP / c.trP);
+  s.expect(m1 / m2 >= 10, "two quadrotors reach a mean tr P at least 10 times lower than one");
   // The embedded filter is the continuous-time (Kalman-Bucy) model of the 20 Hz
-  // IKF; with two agents every axis is precise and q·dt is no longer small
-  // against the lateral variance, where the discrete filter does ~20 % better.
-  s.expect(std::abs(n1 / m1 - 1) < 0.3 && std::abs(n2 / m2 - 1) < 0.3,
-           "the NMPC's embedded covariance agrees with the IKF's within 30 %");
+  // IKF. For one agent they agree (the depth variance dominates, q·dt is small
+  // against it). With two every axis is as precise as a lateral one and q·dt
+  // (5e-5 m²) is larger than a lateral variance per image (2.75e-5 m² at 1 m),
+  // where the discrete filter does much better than its continuous model: the
+  // embedded covariance is 1.66 times the IKF's (file comment), conservative.
+  s.expect(std::abs(n1 / m1 - 1) < 0.3, "one agent: the NMPC's embedded covariance agrees with the IKF's within 30 %");
+  s.expect(n2 >= m2 && n2 < 2 * m2, "two agents: the embedded covariance is above the IKF's, by less than 2 times");
   s.expect(c.trP < a.trP && a.trP < b.trP, "static: two level quadrotors < one centred < one shifted (a, b, c order)");
+  s.expect(d.trP >= 10 * c.trP, "static: the pair tilted onto the tag (d) at least 10 times worse than level (c)");
   return s.finish(opt);
 }

@@ -6,32 +6,31 @@
 // product → 0), the target near the edge of both fields of view.
 //
 // What our camera model makes optimal, and why. Each camera is precise across
-// its ray (f_xy) and poor along it (f_z = 100 f_xy). Two rays at angle φ cover
-// each other's depth axis best when φ = 90°: in the plane of the rays the fused
-// information has eigenvalues 2/f_xy + (1/f_z - 1/f_xy)(1 ± cos φ), so any
-// other angle leaves one direction weaker. Orthogonal rays from level agents at
-// 2 m need a horizontal radius of 2 m (target 45° off both optical axes). What
-// moves the optimum away from that is distance: variances that grow with d
-// favour a smaller radius. The one-dimensional search of
-// common/optimal_geometry.hpp (minimum of tr Λ^{-1/2}, the steady embedded
-// covariance, over the radius of a symmetric pair) gives, for the 60° camera:
-//   variance_growth 0     radius 1.99 m, ray dot 0.00 (orthogonal)
-//   variance_growth 0.02  radius 1.80 m, ray dot 0.11 (this example's default)
-//   variance_growth 10    radius 1.20 m, ray dot 0.47 (pinhole, optimal_config_single)
-// So the thesis's picture (opposite sides, rays near orthogonal, target well
-// off the optical axes, towards the FOV edge) is what our model predicts for a
-// camera whose errors barely grow with distance — the thesis's NMPC model had
-// constant variances. This example uses growth 0.02 rather than exactly 0:
-// with constant variances every pair with r_0 r_1 = h² is orthogonal and
-// equally good, and the pair slid along that family until one agent reached the
-// edge of its field of view and lost the target; the slightest growth with
-// distance makes the symmetric placement the unique optimum. --growth 10 shows
-// the pinhole optimum instead, and --check then asserts that one.
+// its ray (f_xy) and poor along it (f_z = 300 f_xy, the examples' one camera,
+// common/tuning.hpp). Two rays at angle φ cover each other's depth axis best
+// when φ = 90°: in the plane of the rays the fused information has eigenvalues
+// 2/f_xy + (1/f_z - 1/f_xy)(1 ± cos φ), so any other angle leaves one direction
+// weaker. Orthogonal rays from level agents at 2 m need a horizontal radius of
+// 2 m (target 45° off both optical axes). What moves the optimum away from
+// that is what grows the lateral variances with distance or off the image
+// centre. The camera's variances barely grow with distance (0.02) and its
+// off-centre term is on the depth only (which sets one camera's tr P, not a
+// pair's), so the one-dimensional search of common/optimal_geometry.hpp
+// (minimum of tr Λ^{-1/2}, the steady embedded covariance, over the radius of
+// a symmetric pair) gives radius 1.80 m, ray dot 0.10 (--growth 10 gives 1.21
+// m, 0.46). So the thesis's picture (opposite sides, rays near orthogonal,
+// target well off the optical axes, towards the FOV edge) is what our model
+// predicts. With exactly constant variances every pair with r_0 r_1 = h² is
+// orthogonal and equally good, and the pair slid along that family until one
+// agent reached the edge of its field of view and lost the target; the
+// slightest growth with distance makes the symmetric placement the unique
+// optimum.
 //
-// The check: after every disturbance the configuration returns (the ray dot
-// comes back to within 0.1 of the model optimum and tr P to within 20 % of its
-// value before), and the final ray dot is within 0.1 of the optimum (for
-// growth ≤ 0.05 also below 0.2, the bound).
+// The check (also with --short, which runs the full 80 s): after each of the
+// four disturbances the configuration returns (the ray dot comes back to within
+// 0.1 of the model optimum and to |ray dot| <= 0.2, the bound, and tr P
+// to within 20 % of its value before), and the final ray dot is within 0.1 of
+// the optimum and at most 0.2 in magnitude.
 //
 // Disturbances push one agent at a time by 1.1-1.3 m in directions that keep
 // the target inside its field of view: outside it our visibility, and with it
@@ -39,7 +38,7 @@
 // agent back (the thesis's tag stayed in view as well).
 //
 // Tuning and camera: common/tuning.hpp (perception weight 5e4 for two agents,
-// 60° half angle, and why). Output: optimal_config_dual.csv and the summary
+// the one camera, and why). Output: optimal_config_dual.csv and the summary
 // final_ray_dot, disturbances, recoveries, final_trP (+ expected_ray_dot).
 
 #include <cmath>
@@ -58,17 +57,20 @@ using namespace cotrack_examples;
 
 int main(int argc, char** argv) {
   const Options opt = parse_options(argc, argv, "Two quadrotors: optimal sensing configuration under disturbances (thesis 6.2.2)",
-                                    {{"growth", "camera variance growth (default 0.02: nearly constant variances)"},
-                                     {"duration", "simulated seconds (default 80, --short 28)"},
+                                    {{"growth", "camera variance growth (default: common/tuning.hpp, 0.02)"},
+                                     {"duration", "simulated seconds (default 80, also with --short: the four pushes)"},
                                      {"weight", "perception weight (default 5e4)"},
                                      {"fov", "camera half angle [deg] (default 60)"}});
-  const double growth = opt.number("growth", 0.02);
-  const double duration = opt.number("duration", opt.short_run ? 28.0 : 80.0);
+
+  const double duration = opt.number("duration", 80.0);
   const double perception_start = 2.0;
 
   Experiment e = base_experiment(TeamKind::TwoQuadrotors, opt);
-  e.cameras = {pinhole_camera(growth), pinhole_camera(growth)};
-  for (auto& c : e.cameras) c.fov_half_angle = opt.number("fov", 60) * std::numbers::pi / 180;
+  e.cameras = {examples_camera(), examples_camera()};
+  for (auto& c : e.cameras) {
+    c.variance_growth = opt.number("growth", c.variance_growth);
+    c.fov_half_angle = opt.number("fov", 60) * std::numbers::pi / 180;
+  }
   e.nmpc.perception_weight = opt.number("weight", e.nmpc.perception_weight);
   e.scenario.duration = duration;
   e.scenario.perception_start = perception_start;
@@ -81,9 +83,6 @@ int main(int argc, char** argv) {
       {32.0, 1, sim::DisturbanceKind::PositionStep, Vec3<double>(0.6, 1.2, 0)},
       {47.0, 0, sim::DisturbanceKind::PositionStep, Vec3<double>(0.8, -1.0, 0)},
       {62.0, 1, sim::DisturbanceKind::PositionStep, Vec3<double>(1.0, -0.4, 0)}};
-  if (opt.short_run)
-    pushes = {{8.0, 0, sim::DisturbanceKind::PositionStep, Vec3<double>(-1.0, 0.5, 0)},
-              {18.0, 1, sim::DisturbanceKind::PositionStep, Vec3<double>(0.6, 1.2, 0)}};
   std::vector<sim::Disturbance> applied;
   for (const auto& d : pushes)
     if (d.time < duration) applied.push_back(d);
@@ -139,7 +138,8 @@ int main(int argc, char** argv) {
     const double next = j + 1 < applied.size() ? applied[j + 1].time : duration;
     const double dot_after = window_mean(dots, next - 2, next), tr_after = window_mean(traces, next - 2, next);
     const double tr_before = window_mean(traces, t - 2, t);
-    const bool back = std::abs(dot_after - optimum.ray_dot) < 0.1 && tr_after < 1.2 * tr_before;
+    const bool back = std::abs(dot_after - optimum.ray_dot) < 0.1 && std::abs(dot_after) <= 0.2 &&
+                      tr_after < 1.2 * tr_before;
     std::printf("disturbance %zu at %.0f s (agent %d, %.2f m): before tr P %.3e, after ray dot %.3f tr P %.3e -> %s\n",
                 j + 1, t, applied[j].agent, applied[j].vector.norm(), tr_before, dot_after, tr_after,
                 back ? "recovered" : "NOT recovered");
@@ -155,8 +155,8 @@ int main(int argc, char** argv) {
   s.add("recoveries", recoveries);
   s.add("final_trP", final_trP);
   s.add("expected_ray_dot", optimum.ray_dot);
-  s.expect(recoveries == static_cast<int>(applied.size()), "the configuration returns after every disturbance");
+  s.expect(applied.size() == 4 && recoveries == 4, "the configuration returns after each of the four disturbances");
   s.expect(std::abs(final_dot - optimum.ray_dot) < 0.1, "the final ray dot is within 0.1 of the model optimum");
-  if (growth <= 0.05) s.expect(final_dot < 0.2, "with (nearly) constant variances the final rays are near orthogonal (dot < 0.2)");
+  s.expect(std::abs(final_dot) <= 0.2, "the final rays are near orthogonal (|ray dot| <= 0.2)");
   return s.finish(opt);
 }

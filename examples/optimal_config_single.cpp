@@ -4,19 +4,20 @@
 // starts with the target in view. The thesis: the quadrotor ends directly above
 // the target, the closest point at the commanded height.
 //
-// Camera (why variance_growth = 10): with constant variances the covariance a
-// single camera achieves does not depend on where it looks from (tr Λ^{-1/2} is
-// invariant under rotations of R), so nothing pulls one quadrotor above the
-// target. A pinhole camera's errors grow with distance: s(d) ≈ d² for large
-// growth, and growth 10 also reproduces table 6.2's centre vs corner measurement
-// covariance (2.81e-3 vs 5.36e-3 m² here, 2.80e-3 vs 5.62e-3 in the thesis).
-// Then tr P ∝ d and the best point at height 2 m is straight above the target.
+// Camera: the examples' one camera (common/tuning.hpp). With constant variances
+// the covariance a single camera achieves does not depend on where it looks
+// from (tr Λ^{-1/2} is invariant under rotations of R), so nothing would pull
+// one quadrotor above the target. This camera's depth variance grows off the
+// image centre (offcentre_depth, measured on the levelled body), and one
+// camera's tr P is set by its depth variance: the best point at height 2 m is
+// straight above the target. The check: every run is within 0.2 m of that
+// point from 15 s on (max_settle_s, from the start of the run) and at the end.
 //
-// Tuning and camera: common/tuning.hpp (perception weight 5e3 for one agent, z
-// weight 30, input weight 1e-3, 60° half angle, and why).
+// Tuning: common/tuning.hpp (perception weight 5e3 for one agent, z weight 30,
+// input weight 1e-3, and why).
 //
 // Output: optimal_config_single.csv (run, t, x, y, z, trP, ...) and the summary
-// max_final_xy_offset_m, final_trP, converged.
+// max_final_xy_offset_m, final_trP, converged, max_settle_s.
 
 #include <cmath>
 #include <cstdio>
@@ -30,13 +31,20 @@
 using namespace cotrack;
 using namespace cotrack_examples;
 
+namespace {
+/// Settled: within this horizontal distance of the point above the target [m] ...
+constexpr double kSettleRadius = 0.2;
+/// ... from this time on [s] (issue 21: from every start within 15 s).
+constexpr double kSettleTime = 15;
+}  // namespace
+
 int main(int argc, char** argv) {
   const Options opt = parse_options(argc, argv, "Single quadrotor optimal sensing configuration (thesis 6.2.1)",
                                     {{"weight", "perception weight (default 5e3)"},
                                      {"zweight", "z position weight (default 30)"},
-                                     {"growth", "camera variance growth (default 10)"},
-                                     {"duration", "seconds per run (default 30, --short 10)"}});
-  const double duration = opt.number("duration", opt.short_run ? 10.0 : 30.0);
+                                     {"growth", "camera variance growth (default: common/tuning.hpp, 0.02)"},
+                                     {"duration", "seconds per run (default 30, --short 20)"}});
+  const double duration = opt.number("duration", opt.short_run ? 20.0 : 30.0);
   const std::vector<Vec3<double>> starts = {{1.5, 0.5, 2.0}, {-1.0, 1.2, 2.0}, {-0.8, -1.4, 2.0}, {1.2, -1.0, 2.0}};
 
   sim::CsvWriter csv;
@@ -47,11 +55,12 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  double worst_offset = 0, final_trP = 0;
+  double worst_offset = 0, final_trP = 0, worst_settle = 0;
   const char* plant = "";
   for (std::size_t run_index = 0; run_index < starts.size(); ++run_index) {
     Experiment e = base_experiment(TeamKind::Quadrotor, opt);
-    e.cameras = {pinhole_camera(opt.number("growth", 10))};
+    e.cameras = {examples_camera()};
+    e.cameras[0].variance_growth = opt.number("growth", e.cameras[0].variance_growth);
     e.nmpc.perception_weight = opt.number("weight", perception_weight(1));
     e.scenario.duration = duration;
     e.scenario.perception_start = 2.0;  // hover first, as in the thesis
@@ -61,8 +70,10 @@ int main(int argc, char** argv) {
     e.scenario.agents = {a};
 
     sim::StepRecord last;
+    double settled_from = 0;  // the last time the agent was more than kSettleRadius off
     plant = run<TeamKind::Quadrotor>(e, [&](const sim::StepRecord& r) {
       const sim::AgentRecord& q = r.agent[0];
+      if ((q.position - r.target_position).head<2>().norm() > kSettleRadius) settled_from = r.time;
       csv.add(double(run_index + 1)).add(r.time).add(q.position).add(r.trace_P).add(r.planned_trace_P);
       csv.add(r.nmpc.cost.total()).add(r.nmpc.cost.perception).add(r.nmpc.cost.reference);
       csv.add(q.in_view ? 1.0 : 0.0).add(r.perception_on ? 1.0 : 0.0).add(r.step_us()).end_row();
@@ -70,10 +81,12 @@ int main(int argc, char** argv) {
     });
     const Vec3<double> p = last.agent[0].position;
     const double offset = (p - last.target_position).head<2>().norm();
-    std::printf("run %zu: start (%.2f, %.2f, %.2f) -> end (%.3f, %.3f, %.3f), horizontal offset %.3f m, tr P %.3e m²\n",
+    std::printf("run %zu: start (%.2f, %.2f, %.2f) -> end (%.3f, %.3f, %.3f), horizontal offset %.3f m, tr P %.3e m², "
+                "within %.1f m from %.2f s\n",
                 run_index + 1, starts[run_index].x(), starts[run_index].y(), starts[run_index].z(), p.x(), p.y(),
-                p.z(), offset, last.trace_P);
+                p.z(), offset, last.trace_P, kSettleRadius, settled_from);
     worst_offset = std::max(worst_offset, offset);
+    worst_settle = std::max(worst_settle, settled_from);
     final_trP = last.trace_P;  // the fourth run, like the thesis's cost plot
   }
   csv.close();
@@ -82,7 +95,10 @@ int main(int argc, char** argv) {
   Summary s;
   s.add("max_final_xy_offset_m", worst_offset);
   s.add("final_trP", final_trP);
-  s.add("converged", worst_offset <= 0.2 ? 1 : 0);
-  s.expect(worst_offset <= 0.2, "every run ends within 0.2 m of the point above the target");
+  s.add("converged", worst_offset <= kSettleRadius ? 1 : 0);
+  s.add("max_settle_s", worst_settle);
+  s.expect(worst_offset <= kSettleRadius, "every run ends within 0.2 m of the point above the target");
+  s.expect(worst_settle <= kSettleTime && duration > kSettleTime + 2,
+           "every run is within 0.2 m of the point above the target from 15 s on");
   return s.finish(opt);
 }

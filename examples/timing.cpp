@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
     const std::vector<Vec3<double>> starts = {{0.8, 0.3, kHeight}, {-0.5, -0.9, kHeight}};
     for (int i = 0; i < agents; ++i) {
       e.scenario.agents.push_back(free_agent(starts[static_cast<std::size_t>(i)]));
-      e.cameras.push_back(pinhole_camera());
+      e.cameras.push_back(examples_camera());
     }
     Timings& t = timings[agents - 1];
     const double tau = e.nmpc.control_period > 0 ? e.nmpc.control_period : e.nmpc.horizon / 20;

@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
   const std::vector<Vec3<double>> starts = {{0.8, 0.3, kHeight}, {-0.5, -0.9, kHeight}};
   for (int i = 0; i < agents; ++i) {
     e.scenario.agents.push_back(free_agent(starts[static_cast<std::size_t>(i)]));
-    e.cameras.push_back(pinhole_camera());
+    e.cameras.push_back(examples_camera());
     e.cameras.back().out_of_view_tail = opt.number("tail", e.cameras.back().out_of_view_tail);
   }
 

@@ -32,14 +32,46 @@
 // it the single quadrotor's rotor-force rates followed the estimate's noise
 // (10 N/s std while hovering over a static target); with it 1.2 N/s.
 //
-// Camera. The default camera (f_xy 2.75e-5 m², f_z 2.75e-3 m² at 1 m) with a
-// 60° half angle instead of 50°. A quadrotor's camera is body-fixed: to move
-// towards the target it must tilt the camera away from it. Near the edge of
-// the field of view, where the smooth visibility is steep, the NMPC then
-// prefers tilting the camera towards the target, which accelerates the agent
-// away from it. With 50° the pair's optimum lies 40° off axis, and after the
-// disturbances of optimal_config_dual one agent lost the target (tr P back at
-// the one-agent level); with 60° the optimum lies ~18° inside the cone.
+// Camera: one for every chapter-6 program (issue 21 item 2), a marker camera
+// (Camera's image-angle terms, docs/marker_camera.md "The examples' camera").
+// Measured with the programs' --check runs (seed 1):
+//   f_xy = 2.75e-5 m², f_z = 300 f_xy at 1 m: a marker's depth error is far
+//     larger than its lateral error, and the depth-to-lateral ratio sets the
+//     one-versus-two ratio (100 gave 4.5, 300 gives 12.1; 1000 gives more, but
+//     the single quadrotor then no longer settled above the target: 0.9 m and
+//     3.4 m off after 20 s with offcentre_depth 20 and 200; a camera that gains
+//     so much from crossing rays rewards an agent that moves to triangulate).
+//     Not met with 300: track_moving --agents 1 loses the target after the
+//     dash at 49 s and does not regain it (visible fraction 0.87; the same
+//     with 150 and 200, with oblique_lateral 500 and with perception weight
+//     1e4; 2.5e3 regains it, after 3.85 s, visible 0.92). With 100 it keeps
+//     the target throughout, but the ratio is then about 7 (steady-state
+//     model, not measured in closed loop).
+//   variance_growth 0.02: the variances barely grow with distance, so the best
+//     pair is near orthogonal (growth 10 pulled it in to ray dot 0.47); the
+//     slightest growth makes the symmetric placement the unique optimum (with
+//     0 every pair with r_0 r_1 = h² is equally good and the pair slid along
+//     that family until one agent lost the target).
+//   offcentre_depth 100 (depth × 1.1 at 15° off the image centre, × 9.6 at
+//     45°; order 2): what pulls one quadrotor over the target (every start
+//     within 0.2 m by 5.1 s; with 20 and f_z = 100 f_xy, 16.7 s). One
+//     camera's tr P is set by its depth variance, a pair's by the lateral
+//     ones, so it barely moves the pair's optimum; offcentre_lateral stays 0 for that reason (table 6.2's
+//     fit, 127, pulls the pair to ray dot 0.77). The planner takes the image
+//     angles of the levelled body (model/camera.hpp): with the tilted body's,
+//     the NMPC tilted the camera towards the target, which accelerates the
+//     body away from it: with four cameras tried the runs ended 4.0-6.9 m
+//     off after 20 s.
+//   oblique_lateral 2000, oblique_depth 11 (lateral × 173, depth × 1.9 for a tag
+//     seen 45° obliquely; lateral × 1.46 at a 10° tilt): table 6.2's static d,
+//     tilted onto the target, far worse than c (d/c 22, the thesis 31.7).
+//   60° half angle instead of 50°. A quadrotor's camera is body-fixed: to move
+//     towards the target it must tilt the camera away from it. Near the edge of
+//     the field of view, where the smooth visibility is steep, the NMPC then
+//     prefers tilting the camera towards the target, which accelerates the
+//     agent away from it. With 50° the pair's optimum lies 40° off axis and
+//     after the disturbances of optimal_config_dual one agent lost the target;
+//     with 60° the optimum lies ~18° inside the cone.
 //
 // Out-of-view tail ε = 0.5 (Camera::out_of_view_tail, library default 0.05;
 // docs/target_recovery.md). It gives the planner a gradient towards a lost
@@ -110,13 +142,21 @@ inline cotrack::ReferenceWeights reference_weights() {
   return w;
 }
 
-/// The examples' camera: the default variances growing with distance as
-/// s(d) = (1 + k d²)/(1 + k), 60° half angle, out-of-view tail kOutOfViewTail. k = 10 (the default) is ≈ d², a
-/// pinhole camera's law; it also reproduces table 6.2's centre vs corner ratio
-/// (tr R 2.81e-3 vs 5.36e-3 m² here, 2.80e-3 vs 5.62e-3 there).
-inline cotrack::Camera pinhole_camera(double growth = 10) {
+/// Depth-to-lateral variance ratio f_z / f_xy of the examples' camera (see file comment).
+inline constexpr double kDepthToLateral = 300;
+
+/// The camera of every example (see file comment): lateral variance 2.75e-5 m²
+/// and depth variance 8.25e-3 m² at 1 m, growing slowly with distance, the
+/// depth worse off the image centre, both worse for a tag seen obliquely; 60°
+/// half angle, out-of-view tail kOutOfViewTail.
+inline cotrack::Camera examples_camera() {
   cotrack::Camera c;
-  c.variance_growth = growth;
+  c.f_xy = 2.75e-5;
+  c.f_z = kDepthToLateral * c.f_xy;
+  c.variance_growth = 0.02;
+  c.offcentre_depth = 100;
+  c.oblique_lateral = 2000;
+  c.oblique_depth = 11;
   c.fov_half_angle = kFovHalfAngle;
   c.out_of_view_tail = kOutOfViewTail;
   return c;
