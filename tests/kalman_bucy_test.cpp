@@ -218,7 +218,7 @@ int main() {
   test_steady_state(ConstantPosition{.noise_scale = 0.8}, "ConstantPosition");
   test_steady_state(AnisotropicPosition{}, "anisotropic Q");
   {
-    // DESIGN.md decision 2: for Q = q I the steady state is √q Λ^{-1/2}.
+    // docs/decisions.md, decision 8: for Q = q I the steady state is √q Λ^{-1/2}.
     const double q = 0.8;
     const Mat3<double> W = ray_information(Vec3<double>(0.5, 0.0, -1.0), 0.05, 0.5) +
                            0.8 * ray_information(Vec3<double>(-0.3, 0.6, -1.0), 0.05, 0.5);

@@ -1,7 +1,7 @@
 // Specification of model/multirotor.hpp and the presets: hover, actuation
 // (lateral force at level attitude only for the tilted hexarotor), free fall,
 // yaw torque, torque-free rotation conserving world angular momentum and kinetic
-// energy (body-frame ω, DESIGN.md decision 8), analytic and AD Jacobians
+// energy (body-frame ω, docs/decisions.md, decision 2), analytic and AD Jacobians
 // against central finite differences and each other, the transposed RK4 stage
 // (StructuredJacobian) against the dense product, parameter validation, and no
 // heap allocation in dynamics or linearize.

@@ -45,7 +45,7 @@ using Eigen::VectorXd;
 
 namespace {
 
-/// Hamilton product of quaternions stored (w, x, y, z) (DESIGN.md convention).
+/// Hamilton product of quaternions stored (w, x, y, z) (docs/decisions.md convention).
 Vec4<double> hamilton(const Vec4<double>& a, const Vec4<double>& b) {
   const Vec3<double> av = a.tail<3>(), bv = b.tail<3>();
   Vec4<double> r;
@@ -64,7 +64,7 @@ Vec3<double> rotation_vector(Vec4<double> q) {
   return s > 0 ? Vec3<double>(2 * std::atan2(s, q(0)) / s * v) : Vec3<double>(2 / q(0) * v);
 }
 
-/// √x continued by its tangent below the guard (costs.hpp, DESIGN.md).
+/// √x continued by its tangent below the guard (costs.hpp, docs/decisions.md).
 double guarded_root(double x, double guard) {
   return x >= guard ? std::sqrt(x) : std::sqrt(guard) + (x - guard) / (2 * std::sqrt(guard));
 }

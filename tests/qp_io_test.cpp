@@ -1,4 +1,4 @@
-// Specification of solve/qp_io.hpp: the QP exchange file of DESIGN.md round-trips
+// Specification of solve/qp_io.hpp: the QP exchange file (docs/decisions.md, "Contracts") round-trips
 // exactly, matches the byte layout written by hand here, reads the reference
 // QPs, and reports bad files with a message instead of throwing or crashing.
 #include <cotrack/solve/qp_io.hpp>

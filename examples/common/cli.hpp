@@ -1,6 +1,6 @@
 #pragma once
 // Command line, output folder, statistics and the summary line shared by the
-// example programs (DESIGN.md "Contracts": --out DIR, CSV files with a header
+// example programs (docs/decisions.md "Contracts": --out DIR, CSV files with a header
 // row, one final line "summary: key=value ...").
 
 #include <algorithm>

@@ -1,7 +1,7 @@
 #pragma once
 // What our camera model makes optimal, computed independently of the NMPC: the
 // steady state of the embedded covariance ODE for a constant-position target
-// with Q_c = q I is P = √q Λ^{-1/2}, Λ = Σ v_i R_i⁻¹ (DESIGN.md decision 2), so
+// with Q_c = q I is P = √q Λ^{-1/2}, Λ = Σ v_i R_i⁻¹ (docs/decisions.md, decision 8), so
 // the best static placement minimises tr Λ^{-1/2}. For two level agents at
 // height h above the target on opposite sides at horizontal radius r, a
 // one-dimensional search over r gives the configuration the NMPC should settle in.

@@ -1,6 +1,6 @@
 #pragma once
 // The embedded Kalman-Bucy filter's covariance ODE (thesis section 4.4,
-// DESIGN.md decision 3), for any target motion model:
+// docs/decisions.md, decision 9), for any target motion model:
 //
 //   dP/dt = A_c P + P A_cᵀ + Q_c - P Λ P,   Λ = Hᵀ W H,   W = Σ_i v_i R_i⁻¹,
 //

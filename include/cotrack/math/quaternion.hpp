@@ -1,7 +1,7 @@
 #pragma once
 // Unit-quaternion algebra on plain 4-vectors, generic in the scalar type.
 //
-// Convention (DESIGN.md): Hamilton product, storage (w, x, y, z), a quaternion
+// Convention (docs/decisions.md): Hamilton product, storage (w, x, y, z), a quaternion
 // q maps body-frame vectors to the world frame: v_W = q ⊗ [0; v_B] ⊗ q*.
 // Rotation vectors φ (axis · angle, rad) connect to quaternions through
 // exp(φ) = [cos(|φ|/2); sin(|φ|/2) φ/|φ|], so ‖log(q)‖ is the rotation angle.
@@ -130,7 +130,7 @@ S quat_distance(const Vec4<S>& a, const Vec4<S>& b) {
 }
 
 /// Attitude kinematics q̇ = ½ q ⊗ [0; ω] with ω the angular velocity in the BODY
-/// frame (DESIGN.md decision 8: thesis eq. 4.4 writes ½ [0; ω] ⊗ q, which is the
+/// frame (docs/decisions.md, decision 2: thesis eq. 4.4 writes ½ [0; ω] ⊗ q, which is the
 /// world-frame form and is inconsistent with Euler's equation in eq. 4.5).
 template <class S>
 Vec4<S> quat_derivative(const Vec4<S>& q, const Vec3<S>& omega_body) {

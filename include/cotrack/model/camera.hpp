@@ -1,6 +1,6 @@
 #pragma once
 // Camera measurement model: the covariance of a target position measurement
-// (DESIGN.md decision 1, replacing thesis eq. 4.35-4.37), a smooth field-of-view
+// (docs/decisions.md, decision 1, replacing thesis eq. 4.35-4.37), a smooth field-of-view
 // weight (decision 2) and the information v R⁻¹ that enters the fused
 // information Σ v_i R_i⁻¹ (eq. 4.38) and the embedded Kalman-Bucy filter.
 //
@@ -123,7 +123,7 @@ struct Camera {
   /// thesis table 6.2 static test A (2.80e-3).
   double f_xy = 2.75e-5;
   /// Along-ray (depth) variance at the reference distance [m²]; f_z / f_xy = 100
-  /// (DESIGN.md decision 2: monocular depth error is 1-2 orders above lateral).
+  /// (docs/decisions.md, decision 1: monocular depth error is 1-2 orders above lateral).
   double f_z = 2.75e-3;
   /// k ≥ 0 in s(d) = (1 + k d²/d_ref²) / (1 + k), the factor on both variances
   /// (file comment); 0 = constant variances, as in the thesis.

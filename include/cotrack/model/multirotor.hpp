@@ -1,6 +1,6 @@
 #pragma once
 // Generically-tilted multirotor (GTM) dynamics, thesis section 4.1, eq. 4.1-4.5,
-// with the body-frame angular velocity of DESIGN.md decision 8.
+// with the body-frame angular velocity of docs/decisions.md, decision 2.
 //
 // State  x = [p, q, v, ω, γ] ∈ R^(13+n):
 //   p  position of the body origin (centre of mass) in the world frame [m]

@@ -7,7 +7,7 @@
 //   discrete:    x_{k+1} = A(dt) x_k + w_k,  w_k ~ N(0, Q(dt))
 //   measurement: z = H x + v,                H = [I₃ 0 ...] (table 4.3)
 //
-// Discretisation (a decision, see DESIGN.md decision 3): A(dt) = exp(A_c dt)
+// Discretisation (our choice; the thesis gives none): A(dt) = exp(A_c dt)
 // and Q(dt) = ∫₀^dt exp(A_c τ) Q_c exp(A_c τ)ᵀ dτ, the exact (Van Loan)
 // discretisation of (A_c, Q_c). Its first-order term Q_c dt is table 4.2
 // literally, with table 4.2's order-of-magnitude scaling per derivative:

@@ -15,8 +15,8 @@ namespace cotrack {
 
 /// Diagonal weights Q of the reference term ‖y - y_r‖²_Q (eq. 4.30-4.31) on
 /// y = [p, attitude, v, ω, a, α]; defaults are the thesis's table 6.1. The
-/// attitude error is the rotation vector log(q ⊗ q_r*) (3 weights, DESIGN.md
-/// decision 6), where table 6.1 lists 4 quaternion weights of 0.75.
+/// attitude error is the rotation vector log(q ⊗ q_r*) (3 weights, docs/decisions.md,
+/// decision 12), where table 6.1 lists 4 quaternion weights of 0.75.
 struct ReferenceWeights {
   Vec3<double> position{0.01, 0.01, 0.1};             // [1/m²]
   Vec3<double> attitude{0.75, 0.75, 0.75};            // [1/rad²]
@@ -50,7 +50,7 @@ struct AgentReference {
   Vec3<double> angular_acceleration = Vec3<double>::Zero();
 };
 
-/// Which perception objective the NMPC minimises (DESIGN.md decision 4).
+/// Which perception objective the NMPC minimises (docs/decisions.md, decision 10).
 enum class PerceptionObjective {
   None,        ///< perception off: reference tracking only
   TraceP,      ///< Σ_k tr P_k, T-optimal, the thesis's choice (eq. 4.40)
@@ -112,7 +112,7 @@ struct SphereObstacle {
 };
 
 /// √x continued linearly below `guard` (C¹): Gauss-Newton residual for a variance
-/// entry P_ii that may approach 0. DESIGN.md: a plain clamp broke convergence.
+/// entry P_ii that may approach 0. A plain clamp broke convergence (docs/decisions.md).
 template <class S>
 S guarded_sqrt(const S& x, double guard) {
   using std::sqrt;

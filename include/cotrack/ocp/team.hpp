@@ -82,7 +82,7 @@ class Team {
   template <int I>
   static constexpr int u_offset = u_offsets[I];
 
-  /// The agents, in order; cameras default to DESIGN.md's downward camera.
+  /// The agents, in order; each camera defaults to Camera{}, looking straight down.
   explicit Team(Agents... agents) : agents_(std::move(agents)...) {}
 
   template <int I>

@@ -2,7 +2,7 @@
 // Structure-exploiting condensing of the tracking NMPC's multiple-shooting QP
 // into a dense QP in the input increments Δu (O(N²) in the horizon).
 //
-// Linearised dynamics per interval k (DESIGN.md; ocp/coupled_step.hpp):
+// Linearised dynamics per interval k (docs/architecture.md; ocp/coupled_step.hpp):
 //   Δx_a,k+1 = A_a,k Δx_a,k + B_a,k Δu_a,k + d_a,k                     (each agent alone)
 //   Δp_k+1   = A_PP,k Δp_k + Σ_a (A_Pa,k Δx_a,k + B_Pa,k Δu_a,k) + d_P,k (the coupling)
 // so Δx_a,k depends on agent a's inputs only, through Γ_a(k, j) = ∂Δx_a,k/∂Δu_a,j,

@@ -1,5 +1,5 @@
 #pragma once
-// Reading and writing the QP exchange file of DESIGN.md, so the QP of a failing
+// Reading and writing the QP exchange file (docs/decisions.md, "Contracts"), so the QP of a failing
 // control step can be dumped and replayed, and solvers compared on one file:
 //
 //   little-endian binary: int32 n, int32 m, then float64 arrays
