@@ -8,10 +8,13 @@
 //   = 0) and the divergence guard (plan_rate_limit, plan_speed_limit = +inf)
 //   the real-time iteration diverges: its plans spin or race off beyond
 //   60 rad/s or 40 m/s and the quadrotor loses its height by more than a metre.
+// - The guard alone (trace limit 0) sees the plans leave its envelope and
+//   solves those steps again from a fresh plan (plan_reset). It does not save
+//   this flight: the fresh plans diverge too, and the quadrotor still falls.
 // - With the default trace limit and guard every plan stays within 60 rad/s
-//   and 40 m/s, no step
-//   fails (QpFailed, NumericalFailure), every command is finite and within its
-//   bounds, and the quadrotor holds its height reference within 0.5 m.
+//   and 40 m/s, no step fails (QpFailed, NumericalFailure), every command is
+//   finite and within its bounds, and the quadrotor holds its height reference
+//   within 0.5 m. Here the trace limit alone does it: the guard never fires.
 #include <cotrack/integrate/rk4.hpp>
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/target.hpp>
@@ -134,8 +137,16 @@ void with_the_default_limits_the_iteration_stays_in_its_envelope() {
 
 }  // namespace
 
+void the_guard_alone_resets_the_diverging_plans() {
+  const NmpcSettings defaults;
+  const Flight f = fly(0.0, defaults.plan_rate_limit, defaults.plan_speed_limit);
+  CHECK(f.resets > 0);
+  CHECK(f.out_of_bounds == 0);
+}
+
 int main() {
   without_trace_limit_and_guard_the_iteration_diverges();
+  the_guard_alone_resets_the_diverging_plans();
   with_the_default_limits_the_iteration_stays_in_its_envelope();
   return cotrack_test::report("nmpc_model_mismatch");
 }
