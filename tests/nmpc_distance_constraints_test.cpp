@@ -9,6 +9,9 @@
 //   2 m/s², by default) without a failed step or a capped QP, and overshoot by
 //   centimetres, not metres;
 // - a back-off raises what the rows ask by itself (constraint tightening);
+// - a closing-speed back-off keeps a pair thrown at each other apart on a
+//   plant heavier than the model, which without it brakes too late; at rest it
+//   asks nothing more;
 // - the control step still allocates nothing.
 #include "alloc_counter.hpp"
 
@@ -35,13 +38,14 @@ namespace {
 
 constexpr int N = 20;
 
-NmpcSettings settings_with(bool hard, int obstacles = 0, double back_off = 0) {
+NmpcSettings settings_with(bool hard, int obstacles = 0, double back_off = 0, double closing_back_off = 0) {
   NmpcSettings s;
   s.perception = PerceptionObjective::None;
   s.distance_constraints.enabled = hard;
   s.distance_constraints.agent_distance = 1.0;
   s.distance_constraints.obstacle_margin = 0.3;
   s.distance_constraints.back_off = back_off;
+  s.distance_constraints.closing_back_off = closing_back_off;
   s.max_obstacles = obstacles;
   return s;
 }
@@ -66,11 +70,22 @@ struct PairFlight {
   int capped = 0;              ///< QPs that hit their iteration cap
 };
 
-/// Flies the pair for `steps` control periods from `start_separation` apart
-/// towards references 0.3 m apart.
-PairFlight fly_pair(bool hard, int steps, double start_separation, double back_off = 0) {
+/// A closed-loop flight of the pair: references 0.3 m apart, d_min 1.0 m.
+struct PairCase {
+  bool hard = true;              ///< distance rows on
+  int steps = 120;               ///< control periods
+  double start_separation = 2.0; ///< along x, centred on the origin [m]
+  double back_off = 0;           ///< DistanceConstraintSettings::back_off [m]
+  double closing_back_off = 0;   ///< DistanceConstraintSettings::closing_back_off [s²/m]
+  double approach_speed = 0;     ///< each agent's initial speed towards the other [m/s]
+  double plant_mass_scale = 1;   ///< the plant's mass over the model's
+};
+
+/// Flies the pair of `c` towards references 0.3 m apart.
+PairFlight fly_pair(const PairCase& c) {
   const Quad quad = presets::thesis_quadrotor();
-  TrackingNmpc<Pair, ConstantPosition, N> nmpc(Pair(quad, quad), ConstantPosition{}, settings_with(hard, 0, back_off));
+  TrackingNmpc<Pair, ConstantPosition, N> nmpc(Pair(quad, quad), ConstantPosition{},
+                                               settings_with(c.hard, 0, c.back_off, c.closing_back_off));
   nmpc.set_static_target(Vec3<double>::Zero());
   for (int i = 0; i < 2; ++i) {
     AgentReference r;
@@ -79,10 +94,14 @@ PairFlight fly_pair(bool hard, int steps, double start_separation, double back_o
     nmpc.set_weights(i, position_weights());
   }
   auto x = Pair(quad, quad).hover_state(
-      {Vec3<double>(-start_separation / 2, 0, 2), Vec3<double>(start_separation / 2, 0, 2)});
-  const Rk4<Quad> plant(quad, 5);
+      {Vec3<double>(-c.start_separation / 2, 0, 2), Vec3<double>(c.start_separation / 2, 0, 2)});
+  x(Quad::iv) = c.approach_speed;
+  x(17 + Quad::iv) = -c.approach_speed;
+  auto plant_params = quad.params;
+  plant_params.mass *= c.plant_mass_scale;
+  const Rk4<Quad> plant(Quad(plant_params), 5);
   PairFlight flight;
-  for (int i = 0; i < steps; ++i) {
+  for (int i = 0; i < c.steps; ++i) {
     const NmpcResult r = nmpc.step(x, Mat3<double>::Identity() * 1e-2);
     if (i == 0) flight.first_step_relaxed = r.distance_relaxed;
     flight.fallbacks += r.source != InputSource::Plan;
@@ -104,8 +123,8 @@ PairFlight fly_pair(bool hard, int steps, double start_separation, double back_o
 }
 
 void agents_keep_the_minimum_distance() {
-  const PairFlight free = fly_pair(false, 120, 2.0);
-  const PairFlight held = fly_pair(true, 120, 2.0);
+  const PairFlight free = fly_pair({.hard = false});
+  const PairFlight held = fly_pair({});
   std::printf("references 0.3 m apart, d_min 1.0 m: closest approach %.4f m unconstrained, %.4f m constrained\n",
               free.closest, held.closest);
   CHECK(free.closest < 0.6);   // the references really pull them together
@@ -116,7 +135,7 @@ void agents_keep_the_minimum_distance() {
 }
 
 void back_off_raises_the_distance_asked() {
-  const PairFlight held = fly_pair(true, 120, 2.0, 0.1);
+  const PairFlight held = fly_pair({.back_off = 0.1});
   std::printf("d_min 1.0 m with a 0.1 m back-off: closest approach %.4f m, final %.4f m\n", held.closest,
               held.final_distance);
   CHECK(held.closest > 1.095);
@@ -125,12 +144,33 @@ void back_off_raises_the_distance_asked() {
   CHECK(held.worst_violation < 1e-6);
 }
 
+void closing_back_off_brakes_a_heavier_plant_in_time() {
+  // Thrown at each other at 3 m/s each from 4 m apart, on a plant 40 % heavier
+  // than the model: the plans brake as hard as the model can, the plant
+  // cannot. With K = 0.04 s²/m (the campaign's) the rows ask K v² more while
+  // the pair closes at v, which covers the heavier plant's longer braking (the
+  // shortfall ε v²/2a).
+  const PairCase thrown{.steps = 80, .start_separation = 4.0, .approach_speed = 3.0, .plant_mass_scale = 1.4};
+  PairCase tightened = thrown;
+  tightened.closing_back_off = 0.04;
+  const PairFlight plain = fly_pair(thrown), held = fly_pair(tightened);
+  const PairFlight at_rest = fly_pair({.closing_back_off = 0.04});
+  std::printf("pair closing at 6 m/s on a 40 %% heavier plant, d_min 1.0 m: closest %.4f m without, %.4f m with a "
+              "closing back-off of 0.04 s²/m; from rest %.4f m closest, %.4f m final\n",
+              plain.closest, held.closest, at_rest.closest, at_rest.final_distance);
+  CHECK(plain.closest < 0.985);  // the model's braking is not the plant's
+  CHECK(held.closest > 0.995);   // within the millimetres of linearisation at the nodes
+  CHECK(held.fallbacks == 0);
+  CHECK(at_rest.final_distance < 1.02);  // no closing speed, no tightening
+  CHECK(at_rest.closest > 0.995);
+}
+
 void agents_that_start_too_close_separate() {
   // 0.5 m apart with d_min 1.0 m: the rows ask for the gap to open along the
   // recovery ramp (it reaches 0.5 m after 0.75 s); the first node's row is out of
   // reach of the rate bounds and is relaxed. Demanding d_min at once made the QPs
   // plan bang-bang separations: capped QPs, a fallback, metres of overshoot.
-  const PairFlight flight = fly_pair(true, 120, 0.5);
+  const PairFlight flight = fly_pair({.start_separation = 0.5});
   std::printf("start 0.5 m apart (d_min 1.0 m): first step relaxed %d, d_min reached after %.2f s, farthest %.3f m, "
               "after 6 s %.4f m apart, largest slack %.2g m, %d capped QPs, %d fallbacks\n",
               flight.first_step_relaxed, flight.recovered_at, flight.farthest, flight.final_distance,
@@ -198,6 +238,13 @@ void settings_are_validated() {
   CHECK(s.validate() != nullptr);
   s.distance_constraints.back_off = std::numeric_limits<double>::quiet_NaN();
   CHECK(s.validate() != nullptr);
+  s.distance_constraints.back_off = 0;
+  s.distance_constraints.closing_back_off = -0.01;
+  CHECK(s.validate() != nullptr);
+  s.distance_constraints.closing_back_off = std::numeric_limits<double>::infinity();
+  CHECK(s.validate() != nullptr);
+  s.distance_constraints.closing_back_off = 0.02;
+  CHECK(s.validate() == nullptr);
 }
 
 }  // namespace
@@ -206,6 +253,7 @@ int main() {
   CHECK(cotrack_test::allocation_counter_works());  // the zero-allocation checks below are not blind
   agents_keep_the_minimum_distance();
   back_off_raises_the_distance_asked();
+  closing_back_off_brakes_a_heavier_plant_in_time();
   agents_that_start_too_close_separate();
   obstacle_surface_stops_the_agent();
   settings_are_validated();

@@ -52,6 +52,7 @@ struct CampaignOptions {
   double duration = 0;  ///< 0: 20 s, --short 5 s
   double distance_tolerance = 0;  ///< --check fails on distance violations deeper than this [m]
   double back_off = MissionSpec{}.distance_back_off;  ///< --back-off M (MissionSpec::distance_back_off)
+  double closing_back_off = MissionSpec{}.distance_closing_back_off;  ///< --closing-back-off K
   unsigned nominal = 0;  ///< --nominal GROUPS (NominalGroup bits, make_nominal)
   TestFault fault = TestFault::None;
 };
@@ -59,8 +60,8 @@ struct CampaignOptions {
 [[noreturn]] void usage(const char* argv0, int code) {
   std::printf("Randomised closed-loop mission campaign (issue 20, docs/campaign.md)\n\n"
               "usage: %s [--missions M] [--first I] [--out DIR] [--seed S] [--short] [--check] [--threads T]\n"
-              "          [--duration SECONDS] [--distance-tolerance M] [--back-off M] [--nominal GROUPS]\n"
-              "          [--dump-qp DIR] [--fault KIND]\n"
+              "          [--duration SECONDS] [--distance-tolerance M] [--back-off M] [--closing-back-off K]\n"
+              "          [--nominal GROUPS] [--dump-qp DIR] [--fault KIND]\n"
               "  --missions M   number of missions (default 100)\n"
               "  --first I      fly missions I .. I+M-1 of the seed (default 0)\n"
               "  --out DIR      output folder (default out/campaign)\n"
@@ -73,6 +74,7 @@ struct CampaignOptions {
               "                 (default 0; the summary counts every violation either way)\n"
               "  --back-off M   the NMPC's distance rows plan M beyond d_min and the obstacle margin\n"
               "                 (default 0.1 m; violations are counted against d_min)\n"
+              "  --closing-back-off K  and K v^2 more for two closing at v [s^2/m] (default 0.04)\n"
               "  --nominal G,..  fly the same missions with these drawn groups reset to nominal:\n"
               "                 scales (mass, inertia, rotor coefficients), lag, wind, sensors, injections\n"
               "  --dump-qp DIR  write the QPs of each mission's first capped or failed steps to DIR\n"
@@ -102,6 +104,7 @@ CampaignOptions parse(int argc, char** argv) {
     else if (a == "--duration") o.duration = std::strtod(value().c_str(), nullptr);
     else if (a == "--distance-tolerance") o.distance_tolerance = std::strtod(value().c_str(), nullptr);
     else if (a == "--back-off") o.back_off = std::strtod(value().c_str(), nullptr);
+    else if (a == "--closing-back-off") o.closing_back_off = std::strtod(value().c_str(), nullptr);
     else if (a == "--nominal") {
       const std::string list = value() + ",";
       for (std::size_t start = 0, comma; (comma = list.find(',', start)) != std::string::npos; start = comma + 1) {
@@ -132,7 +135,8 @@ CampaignOptions parse(int argc, char** argv) {
   if (o.duration <= 0) o.duration = o.short_run ? 5.0 : 20.0;
   if (o.threads <= 0) o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (o.missions < 1 || o.first < 0 || !std::isfinite(o.duration) || !(o.distance_tolerance >= 0) ||
-      !(o.back_off >= 0) || !std::isfinite(o.back_off))
+      !(o.back_off >= 0) || !std::isfinite(o.back_off) || !(o.closing_back_off >= 0) ||
+      !std::isfinite(o.closing_back_off))
     usage(argv[0], 2);
   return o;
 }
@@ -240,7 +244,7 @@ void write_csv(const std::string& path, const std::vector<MissionResult>& result
                "mission,seed,team,agents,crash,crash_code,crash_what,steps,nonfinite_commands,bound_violations,"
                "max_plan_force_violation,max_plan_rate_violation,d_min,min_agent_distance,min_obstacle_clearance,"
                "distance_violation_steps,max_distance_violation,max_plan_distance_slack,distance_relaxed_steps,"
-               "distance_dropped_steps,lost_events,regained_within_3s,censored_losses,"
+               "distance_dropped_steps,plan_resets,lost_events,regained_within_3s,censored_losses,"
                "max_regain_s,visible_fraction,trP_p50,trP_p90,trP_max,rms_estimate_error,step_us_p50,step_us_p99,"
                "step_us_max,injections,injections_unanswered,plant_failures");
   for (const char* s : kStatusNames) std::fprintf(f, ",status_%s", s);
@@ -251,16 +255,16 @@ void write_csv(const std::string& path, const std::vector<MissionResult>& result
     std::string what = r.crash_what;
     std::replace(what.begin(), what.end(), ',', ';');
     std::replace(what.begin(), what.end(), '\n', ' ');
-    std::fprintf(f, "%d,%llu,%s,%d,%s,%d,%s,%d,%d,%d,%.6g,%.6g,%.3f,%.6g,%.6g,%d,%.6g,%.6g,%d,%d,%d,%d,%d,%.3f,%.4f,%.6g,%.6g,%.6g,"
+    std::fprintf(f, "%d,%llu,%s,%d,%s,%d,%s,%d,%d,%d,%.6g,%.6g,%.3f,%.6g,%.6g,%d,%.6g,%.6g,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.6g,%.6g,%.6g,"
                     "%.6g,%.1f,%.1f,%.1f,%d,%d,%d",
                  r.index, static_cast<unsigned long long>(r.seed), to_string(r.team), team_size(r.team),
                  to_string(r.crash), r.crash_code, what.c_str(), r.steps, r.nonfinite_commands, r.bound_violations,
                  r.max_plan_force_violation, r.max_plan_rate_violation, r.d_min_agents, r.min_agent_distance,
                  r.min_obstacle_clearance, r.distance_violation_steps, r.max_distance_violation,
-                 r.max_plan_distance_slack, r.distance_relaxed_steps, r.distance_dropped_steps, r.lost_events,
-                 r.regained_within_3s, r.censored_losses, r.max_regain_s, r.visible_fraction, r.trP_p50, r.trP_p90,
-                 r.trP_max, r.rms_estimate_error, r.step_us_p50, r.step_us_p99, r.step_us_max, r.injections,
-                 r.injections_unanswered, r.plant_failures);
+                 r.max_plan_distance_slack, r.distance_relaxed_steps, r.distance_dropped_steps, r.plan_resets,
+                 r.lost_events, r.regained_within_3s, r.censored_losses, r.max_regain_s, r.visible_fraction,
+                 r.trP_p50, r.trP_p90, r.trP_max, r.rms_estimate_error, r.step_us_p50, r.step_us_p99, r.step_us_max,
+                 r.injections, r.injections_unanswered, r.plant_failures);
     for (int s : r.statuses) std::fprintf(f, ",%d", s);
     std::fprintf(f, ",%d,%d,%d", r.qp_failed_infeasible, r.qp_failed_numerical, r.qp_failed_other);
     std::fprintf(f, ",%d,%.3f,%.3f,%.4f,%.3f,%.4f,%.4f,%.3f,%.3f,%.4f,%d\n", r.static_target, r.max_target_speed,
@@ -305,6 +309,7 @@ int main(int argc, char** argv) {
         MissionSpec spec = draw_mission(opt.seed, opt.first + i, opt.duration);
         spec.dump_qp_dir = opt.dump_qp;
         spec.distance_back_off = opt.back_off;
+        spec.distance_closing_back_off = opt.closing_back_off;
         make_nominal(spec, opt.nominal);
         if (opt.fault != TestFault::None && i % 3 == 0) {
           spec.fault = opt.fault;

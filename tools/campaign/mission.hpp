@@ -95,6 +95,11 @@ struct MissionSpec {
   /// d_min itself. Mass, wind, rotor lag and the flight between nodes took the
   /// true distance up to 3.6 cm below what the rows held (100 missions, no back-off).
   double distance_back_off = 0.1;
+  /// DistanceConstraintSettings::closing_back_off of the NMPC [s²/m]: fast
+  /// approaches, braked as the model can and the drawn plant cannot, ended up to
+  /// 22 cm inside with the back-off alone (33 of 10,000 missions; none of them
+  /// with 0.04, 4 with 0.02; docs/campaign.md).
+  double distance_closing_back_off = 0.04;
   std::vector<std::pair<int, Injection>> injections;  ///< (control step, bad input)
   /// Test only (campaign --fault): corrupts what the checks see, to show they catch it.
   TestFault fault = TestFault::None;
@@ -145,6 +150,7 @@ struct MissionResult {
   double max_plan_distance_slack = 0;    ///< largest slack the NMPC's QP accepted on its distance rows [m]
   int distance_relaxed_steps = 0;        ///< steps whose distance rows were relaxed to what the rate bounds give
   int distance_dropped_steps = 0;        ///< steps whose QP was solved again without the distance rows
+  int plan_resets = 0;                   ///< steps solved again from a fresh plan (NmpcResult::plan_reset)
   int lost_events = 0;            ///< the target left every camera's field of view after being seen
   int regained_within_3s = 0;
   int censored_losses = 0;        ///< losses less than 3 s before the end, still unresolved (not counted)

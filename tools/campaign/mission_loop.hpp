@@ -106,6 +106,7 @@ MissionResult fly(TeamT team, const MissionSpec& spec) {
   NmpcSettings settings = cotrack_examples::nmpc_settings(K);
   settings.distance_constraints.enabled = true;
   settings.distance_constraints.back_off = spec.distance_back_off;
+  settings.distance_constraints.closing_back_off = spec.distance_closing_back_off;
   settings.max_obstacles = 2;
   const double tau = settings.horizon / kIntervals;
   TeamT nmpc_team = team;
@@ -282,6 +283,7 @@ MissionResult fly(TeamT team, const MissionSpec& spec) {
     res.max_plan_distance_slack = std::max(res.max_plan_distance_slack, r.distance_violation);
     res.distance_relaxed_steps += r.distance_relaxed ? 1 : 0;
     res.distance_dropped_steps += r.distance_dropped ? 1 : 0;
+    res.plan_resets += r.plan_reset ? 1 : 0;
     if (injected) {
       ++res.injections;
       if (r.status != expected) ++res.injections_unanswered;

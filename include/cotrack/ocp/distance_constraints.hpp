@@ -6,7 +6,8 @@
 // The NMPC linearises each at the current plan, d + nᵀ(Δp_a - Δp_b) ≥ d_min with
 // n the unit vector from b to a, and condenses it into a QP row on Δu. Node 0 is
 // the measured state and cannot be changed, so it carries no row. Both
-// right-hand sides are raised by DistanceConstraintSettings::back_off.
+// right-hand sides are raised by DistanceConstraintSettings::back_off and
+// closing_back_off.
 
 #include <cmath>
 
@@ -25,6 +26,13 @@ struct DistanceConstraintSettings {
   /// the flight between nodes can come closer than planned, and the back-off is
   /// what is kept in hand for that. 0 plans for the distances themselves.
   double back_off = 0.0;
+  /// Speed-dependent tightening [s²/m]: the rows ask, on top of back_off, for
+  /// closing_back_off · v², with v the speed at which the two (agents, or agent
+  /// and obstacle) close at the measured state (0 when they move apart). A
+  /// braking manoeuvre that the model can fly falls short on a plant with a
+  /// fraction ε less deceleration a by about ε v² / (2a): 0.02 for ε = 0.2,
+  /// a = 5 m/s². 0: no speed-dependent tightening.
+  double closing_back_off = 0.0;
   /// Exact-penalty weight on the largest violation s ≥ 0 of the linearised rows
   /// (the QP minimises violation_weight·s + ½·violation_weight·s² with every row
   /// softened by s). Above the rows' multipliers, s = 0 whenever the rows can be
@@ -49,13 +57,20 @@ struct DistanceConstraintSettings {
     if (!(obstacle_margin >= 0) || !std::isfinite(obstacle_margin))
       return "distance constraint obstacle_margin must be >= 0";
     if (!(back_off >= 0) || !std::isfinite(back_off)) return "distance constraint back_off must be >= 0";
+    if (!(closing_back_off >= 0) || !std::isfinite(closing_back_off))
+      return "distance constraint closing_back_off must be >= 0";
     return nullptr;
   }
 
-  /// The agent-agent distance the rows ask for [m].
-  double planned_agent_distance() const { return agent_distance + back_off; }
-  /// What the rows ask on top of an obstacle's radius [m].
-  double planned_obstacle_margin() const { return obstacle_margin + back_off; }
+  /// The tightening for two that close at closing_speed [m/s] (≤ 0: moving apart) [m].
+  double tightening(double closing_speed = 0) const {
+    const double v = closing_speed > 0 ? closing_speed : 0.0;
+    return back_off + closing_back_off * v * v;
+  }
+  /// The agent-agent distance the rows ask for two agents closing at closing_speed [m].
+  double planned_agent_distance(double closing_speed = 0) const { return agent_distance + tightening(closing_speed); }
+  /// What the rows ask on top of an obstacle's radius for an agent closing at closing_speed [m].
+  double planned_obstacle_margin(double closing_speed = 0) const { return obstacle_margin + tightening(closing_speed); }
 };
 
 /// ‖a - b‖ and its gradient with respect to a, n = (a - b)/‖a - b‖. Where a = b the

@@ -76,7 +76,8 @@ class DistanceRows {
   }
 
   /// Lower bounds of the rows for the measured state (along w's zero-input
-  /// prediction z): d_req - d - nᵀ(z_a - z_b), with d_req = d_min + back_off, or for agents
+  /// prediction z): d_req - d - nᵀ(z_a - z_b), with d_req = d_min plus the
+  /// tightening for the measured closing speed (DistanceConstraintSettings), or for agents
   /// already closer the recovery ramp (DistanceConstraintSettings): demanding
   /// d_min at once from inside makes the QP plan bang-bang separations that
   /// overshoot by metres. A row that asks more than the rate bounds can give is
@@ -91,6 +92,17 @@ class DistanceRows {
       return Vec3<double>(std::get<I>(w.agents).z[k].template segment<3>(L::template Agent<decltype(I)::value>::ip));
     };
     auto measured = [&](auto I) { return Vec3<double>(agent_position<L, I>(w.x[0]) + z_position(I, 0)); };
+    auto measured_velocity = [&](auto I) {
+      using A = typename L::template Agent<decltype(I)::value>;
+      return Vec3<double>(w.x[0].template segment<3>(L::template x_offset<I> + A::iv) +
+                          std::get<I>(w.agents).z[0].template segment<3>(A::iv));
+    };
+    // The speed at which a point at `from` with velocity v closes on `to` [m/s].
+    auto closing_speed = [](const Vec3<double>& from, const Vec3<double>& to, const Vec3<double>& v) {
+      const Vec3<double> d = to - from;
+      const double n = d.norm();
+      return n > 0 ? d.dot(v) / n : 0.0;
+    };
     // What node k may ask: the full distance, or from inside it the current gap
     // opened from rest with the recovery acceleration up to the recovery speed.
     const double ramp_time = dc.recovery_speed / dc.recovery_acceleration;
@@ -107,7 +119,8 @@ class DistanceRows {
         L::Team::for_each_agent([&](auto J) {
           if constexpr (J > I) {
             const DistanceLinearization& lin = lin_[static_cast<std::size_t>(row0 + c)];
-            const double gap = required(dc.planned_agent_distance(), (measured(I) - measured(J)).norm(), k);
+            const double closing = closing_speed(measured(I), measured(J), measured_velocity(I) - measured_velocity(J));
+            const double gap = required(dc.planned_agent_distance(closing), (measured(I) - measured(J)).norm(), k);
             lbA(first + row0 + c) = gap - lin.distance - lin.normal.dot(z_position(I, k) - z_position(J, k));
             ++c;
           }
@@ -121,7 +134,9 @@ class DistanceRows {
             continue;
           }
           const SphereObstacle& obstacle = obstacles[o];
-          const double gap = required(obstacle.radius + dc.planned_obstacle_margin(), (measured(I) - obstacle.center).norm(), k);
+          const double closing = closing_speed(measured(I), obstacle.center, measured_velocity(I));
+          const double gap =
+              required(obstacle.radius + dc.planned_obstacle_margin(closing), (measured(I) - obstacle.center).norm(), k);
           lbA(first + row0 + c) = gap - lin.distance - lin.normal.dot(z_position(I, k));
         }
       });
