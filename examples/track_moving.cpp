@@ -28,14 +28,25 @@
 // out-of-view tail (Camera::out_of_view_tail, docs/target_recovery.md), which
 // --tail sets.
 //
+// --fov DEG turns on the hard field-of-view constraint (NmpcSettings::
+// fov_constraints, docs/user-guide.md): every agent keeps the predicted target
+// within DEG of its optical axis at every node (--fov_axis level: of its
+// level axis, FovAxis), --fov_back_off DEG tightens the rows by that much. first_loss_s is the first time an agent lost sight
+// of the target (-1: never), qp_failed and qp_capped count the steps whose QP
+// failed or hit its iteration cap, fov_relaxed_steps the steps whose field-of-
+// view rows were relaxed or took slack, fov_violation_max the largest slack
+// (in units of cos α).
+//
 // Output: track_moving_<agents>.csv (truth, estimate, per-agent positions,
 // measurements, rotor forces and rates with bounds) and the summary
 // rms_estimate_error_m, visible_fraction, max_force_violation_N,
-// max_rate_violation, lost_events, never_regained, regain_max_s.
+// max_rate_violation, lost_events, never_regained, regain_max_s, first_loss_s,
+// qp_failed, qp_capped, fov_relaxed_steps, fov_violation_max.
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -59,7 +70,10 @@ int main(int argc, char** argv) {
                                      {"weight", "perception weight (default 5e3 for 1 agent, 5e4 for 2)"},
                                      {"tail", "out-of-view tail of the planning visibility (default 0.5)"},
                                      {"pull", "weight of the lost-target pull [1/m^2] (default: common/tuning.hpp)"},
-                                     {"pull_scale", "scale of the lost-target pull [m] (default: common/tuning.hpp)"}});
+                                     {"pull_scale", "scale of the lost-target pull [m] (default: common/tuning.hpp)"},
+                                     {"fov", "hard field-of-view constraint: half angle [deg] (default off)"},
+                                     {"fov_back_off", "tightening of the field-of-view rows [deg] (default 0)"},
+                                     {"fov_axis", "optical (default) or level: the axis of the field-of-view cone"}});
   const int agents = static_cast<int>(opt.number("agents", 2));
   if (agents != 1 && agents != 2) {
     std::fprintf(stderr, "--agents must be 1 or 2\n");
@@ -76,6 +90,16 @@ int main(int argc, char** argv) {
   e.nmpc.perception_weight = opt.number("weight", e.nmpc.perception_weight);
   e.nmpc.lost_target_pull.weight = opt.number("pull", e.nmpc.lost_target_pull.weight);
   e.nmpc.lost_target_pull.scale = opt.number("pull_scale", e.nmpc.lost_target_pull.scale);
+  constexpr double deg = std::numbers::pi / 180;
+  e.nmpc.fov_constraints.enabled = opt.number("fov", 0) > 0;
+  e.nmpc.fov_constraints.half_angle = opt.number("fov", 45) * deg;
+  e.nmpc.fov_constraints.back_off = opt.number("fov_back_off", 0) * deg;
+  const auto axis = opt.extra.find("fov_axis");
+  if (axis != opt.extra.end() && axis->second != "optical" && axis->second != "level") {
+    std::fprintf(stderr, "--fov_axis must be optical or level\n");
+    return 2;
+  }
+  e.nmpc.fov_constraints.axis = axis != opt.extra.end() && axis->second == "level" ? FovAxis::level : FovAxis::optical;
   e.scenario.duration = duration;
   e.scenario.perception_start = perception_start;
   // A walk with a change of velocity every 8 s and a 2 s dash at 49 s (the
@@ -116,7 +140,8 @@ int main(int argc, char** argv) {
   }
 
   double err2 = 0, max_force = 0, max_rate = 0;
-  int samples = 0, visible = 0, steps = 0;
+  int samples = 0, visible = 0, steps = 0, qp_failed = 0, qp_capped = 0, fov_relaxed = 0;
+  double fov_violation_max = 0;
   SightLosses losses(agents, perception_start);
   const char* plant = run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
     csv.add(r.time).add(r.target_position).add(r.estimate_position).add(r.trace_P).add(r.planned_trace_P);
@@ -131,6 +156,10 @@ int main(int argc, char** argv) {
       max_rate = std::max(max_rate, a.rate_violation);
     }
     losses.observe(r);
+    qp_failed += r.nmpc.status == NmpcStatus::QpFailed;
+    qp_capped += r.nmpc.status == NmpcStatus::QpIterationLimit;
+    fov_relaxed += r.nmpc.fov_relaxed || r.nmpc.fov_violation > 0;
+    fov_violation_max = std::max(fov_violation_max, r.nmpc.fov_violation);
     viewer.add(csv, r);
     csv.end_row();
     if (r.time >= perception_start) {
@@ -155,6 +184,11 @@ int main(int argc, char** argv) {
   s.add("lost_events", losses.lost_events());
   s.add("never_regained", never_regained);
   s.add("regain_max_s", regain_max);
+  s.add("first_loss_s", losses.losses().empty() ? -1.0 : losses.losses().front().lost_at);
+  s.add("qp_failed", qp_failed);
+  s.add("qp_capped", qp_capped);
+  s.add("fov_relaxed_steps", fov_relaxed);
+  s.add("fov_violation_max", fov_violation_max);
   s.expect(visible_fraction >= 0.98, "at least one agent sees the target at least 98 % of the time");
   s.expect(never_regained == 0 && regain_max <= 3, "every loss of sight is regained within 3 s");
   s.expect(max_force <= 1e-9, "rotor forces stay within their bounds");

@@ -23,6 +23,8 @@ endforeach()
 
 # The recovery test flies the examples' tuning and counts losses of sight as they do.
 target_include_directories(target_recovery_test PRIVATE ${PROJECT_SOURCE_DIR}/examples/common)
+# So does the field-of-view constraint's closed-loop case.
+target_include_directories(nmpc_fov_constraint_test PRIVATE ${PROJECT_SOURCE_DIR}/examples/common)
 
 # Compile-fail tests: each tests/compile_fail/<case>.cpp must NOT compile, and
 # the compiler's message must contain the text on its first line after "// expect: ".

@@ -2,7 +2,7 @@
 // (preparation and feedback) makes no heap allocation, counted at the malloc
 // level (tests/alloc_counter.hpp, which sees Eigen's allocations too), for
 // teams of 1, 2, 4 and 8 quadrotors with every coupling term on: perception,
-// soft avoidance, hard distance rows with obstacles. The eight-quadrotor team
+// soft avoidance, hard distance rows with obstacles, hard field-of-view rows. The eight-quadrotor team
 // has more than 128 active coupling rows per group of nodes, the size at which
 // condensing used to fall back to Eigen's (allocating) rank update. The first
 // step (which builds the plan), warm steps, and the rejected-input paths are
@@ -30,8 +30,8 @@ TeamT quadrotors(std::index_sequence<I...>) {
 }
 
 /// Perception, avoidance between every pair (agent_distance beyond the circle's
-/// diameter, so every pair's hinge is active) and hard distance rows with two
-/// obstacles near the agents.
+/// diameter, so every pair's hinge is active), hard distance rows with two
+/// obstacles near the agents, and hard field-of-view rows for every agent.
 NmpcSettings coupled_settings() {
   NmpcSettings s;
   s.perception_weight = 10;
@@ -39,6 +39,7 @@ NmpcSettings coupled_settings() {
   s.avoidance.agent_distance = 2.5;
   s.distance_constraints.enabled = true;
   s.max_obstacles = 2;
+  s.fov_constraints.enabled = true;
   return s;
 }
 

@@ -217,6 +217,18 @@ struct Camera {
     return visibility_of_ray(q, delta, d2);
   }
 
+  /// cos θ of the angle θ between the optical axis and the ray from the camera
+  /// centre of a body at (p, q) to `target` (the hard field-of-view rows'
+  /// quantity, ocp/fov_constraints.hpp), as in_view() tests it: θ ≤ θ_h is
+  /// axis_cosine ≥ cos θ_h. 0 for degenerate input (check()).
+  template <class S>
+  S axis_cosine(const Vec3<S>& p, const Vec4<S>& q, const Vec3<S>& target) const {
+    const Vec3<S> delta = target - center(p, q);
+    const S d2 = delta.squaredNorm();
+    if (classify(p, q, target, delta, d2) != CameraGeometry::ok) return S(0);
+    return cos_angle(q, delta, d2);
+  }
+
   /// Planning visibility v_plan ∈ [0, 1] (file comment): visibility() plus the
   /// out-of-view tail; 0 for degenerate input.
   template <class S>
@@ -232,12 +244,22 @@ struct Camera {
   /// and the level axis (file comment) and θ = half_angle [rad]; 0 for degenerate input.
   double level_visibility(const Vec3<double>& p, const Vec4<double>& q, const Vec3<double>& target,
                           double half_angle) const {
-    const Vec3<double> delta = target - center(p, q);
-    const double d2 = delta.squaredNorm();
-    if (classify(p, q, target, delta, d2) != CameraGeometry::ok) return 0;
-    const Vec3<double> al = rotate_constant(level_quaternion(q), Vec3<double>(mounting.col(2)));
-    const double t = (al.dot(delta) / std::sqrt(d2) - std::cos(half_angle)) * (0.5 * fov_sharpness);
+    if (check(p, q, target) != CameraGeometry::ok) return 0;
+    const double t = (level_axis_cosine(p, q, target) - std::cos(half_angle)) * (0.5 * fov_sharpness);
     return (std::tanh(t) + 1.0) * 0.5;
+  }
+
+  /// cos β of the angle β between the ray from the camera centre of a body at
+  /// (p, q) to `target` and the level axis (the optical axis of the body
+  /// levelled with its heading kept, file comment); 0 for degenerate input.
+  template <class S>
+  S level_axis_cosine(const Vec3<S>& p, const Vec4<S>& q, const Vec3<S>& target) const {
+    using std::sqrt;
+    const Vec3<S> delta = target - center(p, q);
+    const S d2 = delta.squaredNorm();
+    if (classify(p, q, target, delta, d2) != CameraGeometry::ok) return S(0);
+    const Vec3<S> al = rotate_constant(level_quaternion(q), Vec3<double>(mounting.col(2)));
+    return al.dot(delta) / sqrt(d2);
   }
 
   /// Information v_plan R⁻¹ [1/m²] that this camera is planned to contribute about the target.

@@ -30,12 +30,21 @@ struct NmpcResult {
   /// start too close: the plan then separates them as fast as it can).
   bool distance_relaxed = false;
   /// True when the QP with the distance rows was infeasible even so; it was
-  /// solved again without them. The slack (distance_violation) makes the rows
+  /// solved again without them (and without the field-of-view rows: the last
+  /// resort drops every soft row). The slack (distance_violation) makes the rows
   /// feasible whenever the rotor-force rows are, so this is a last resort.
   bool distance_dropped = false;
   /// The largest violation of the linearised distance rows that the QP accepted
   /// (its slack) [m]; 0 when the rows could be met.
   double distance_violation = 0;
+  /// The same three for the hard field-of-view rows (NmpcSettings::fov_constraints):
+  /// a row asked more than the rate bounds can give and was relaxed; the QP was
+  /// infeasible even so and was solved again without the soft rows; the largest
+  /// violation of the linearised rows the QP accepted, in units of cos α (0 when
+  /// the predicted target could be kept within the cone).
+  bool fov_relaxed = false;
+  bool fov_dropped = false;
+  double fov_violation = 0;
   /// True when the step's first plan left the envelope of NmpcSettings::plan_rate_limit
   /// and plan_speed_limit (a diverging iteration) and the step was solved again
   /// from a fresh plan; the other fields describe that second solve (qp_iterations

@@ -5,6 +5,7 @@
 
 #include "cotrack/ocp/costs.hpp"
 #include "cotrack/ocp/distance_constraints.hpp"
+#include "cotrack/ocp/fov_constraints.hpp"
 #include "cotrack/solve/active_set_qp.hpp"
 
 namespace cotrack {
@@ -36,6 +37,10 @@ struct NmpcSettings {
   /// Hard minimum-distance constraints (eq. 4.34) between agents and from the
   /// obstacles, fixed on or off at construction. Off by default.
   DistanceConstraintSettings distance_constraints{};
+  /// Hard field-of-view constraints (ocp/fov_constraints.hpp): the predicted
+  /// target within a cone about each selected agent's optical axis, fixed on or
+  /// off at construction. Off by default.
+  FovConstraintSettings fov_constraints{};
   int max_obstacles = 0;           ///< capacity for set_obstacles (fixed at construction)
   /// A measured quaternion with |‖q‖ - 1| above this is rejected; below it is normalised.
   double quaternion_tolerance = 1e-3;
@@ -79,6 +84,8 @@ struct NmpcSettings {
       return "avoidance settings must be non-negative and finite";
     if (max_obstacles < 0) return "max_obstacles must be >= 0";
     if (const char* e = distance_constraints.validate()) return e;
+    if (fov_constraints.enabled)
+      if (const char* e = fov_constraints.validate()) return e;
     if (!(quaternion_tolerance > 0) || !std::isfinite(quaternion_tolerance))
       return "quaternion_tolerance must be positive and finite";
     if (!(plan_force_tolerance > 0) || !std::isfinite(plan_force_tolerance))

@@ -38,7 +38,7 @@ class TrackingNmpc {
   static constexpr int nu = TeamT::nu;      ///< stacked team input
   static constexpr int dim = Target::dim;
   static constexpr int np = Covariance::n;  ///< packed covariance entries
-  static constexpr int num_variables = N * nu;  ///< Δu; the QP adds one slack with distance constraints
+  static constexpr int num_variables = N * nu;  ///< Δu; the QP adds a slack each for distance and FOV rows
   static constexpr int num_force_rows = N * nu;
   static constexpr int horizon_nodes = N;
   template <int I>
@@ -166,9 +166,11 @@ class TrackingNmpc {
 
   /// The last condensed QP (for dumping with write_qp_file and replaying). The
   /// variables are Δu (node-major, then agents), then, with distance constraints
-  /// on, the slack s of the distance rows. Rows of A: N·nu rotor-force rows
-  /// (node-major), then N·(K(K-1)/2 + K·max_obstacles) distance rows (node-major:
-  /// agent pairs, then each agent's obstacles), each softened by s.
+  /// on, the slack s of the distance rows, then, with field-of-view constraints
+  /// on, their slack. Rows of A: N·nu rotor-force rows (node-major), then
+  /// N·(K(K-1)/2 + K·max_obstacles) distance rows (node-major: agent pairs, then
+  /// each agent's obstacles), each softened by s, then N·(selected agents)
+  /// field-of-view rows (node-major), each softened by theirs.
   /// H is built and factorised as its lower triangle only; this returns it whole
   /// (a copy: for inspection, not for the control loop).
   Eigen::MatrixXd qp_hessian() const { return problem_.hessian().template selfadjointView<Eigen::Lower>(); }
@@ -202,9 +204,17 @@ class TrackingNmpc {
 
   static const NmpcSettings& checked(const NmpcSettings& s) {
     if (const char* e = s.validate()) throw std::invalid_argument(std::string("cotrack::TrackingNmpc: ") + e);
+    if (s.fov_constraints.enabled && !selects_an_agent(s.fov_constraints))
+      throw std::invalid_argument("cotrack::TrackingNmpc: fov constraint agents selects no agent of the team");
     if (!std::isnormal(s.horizon / N))
       throw std::invalid_argument("cotrack::TrackingNmpc: the shooting interval horizon / N is not a normal number");
     return s;
+  }
+
+  static bool selects_an_agent(const FovConstraintSettings& fc) {
+    for (int i = 0; i < K; ++i)
+      if (fc.selects(i)) return true;
+    return false;
   }
 
   static bool finite(const AgentReference& r) {
@@ -287,8 +297,11 @@ NmpcResult TrackingNmpc<TeamT, Target, N>::feedback(const State& x0_in, const Co
   result.sqp_iterations = report.sqp_iterations;
   result.bounds_relaxed = problem_.relaxations().bounds;
   result.distance_relaxed = problem_.relaxations().distance;
-  result.distance_dropped = report.soft_rows_dropped;
+  result.distance_dropped = report.soft_rows_dropped && problem_.has_distance_rows();
   result.distance_violation = problem_.relaxations().distance_violation;
+  result.fov_relaxed = problem_.relaxations().fov;
+  result.fov_dropped = report.soft_rows_dropped && problem_.has_fov_rows();
+  result.fov_violation = problem_.relaxations().fov_violation;
   result.cost = report.cost;
   result.step_norm = report.step_norm;
   result.prepare_us = report.prepare_us;

@@ -1,7 +1,8 @@
 #pragma once
 // Hard minimum-distance constraints (thesis eq. 4.34) between agents and from
 // the obstacles, linearised at the plan and condensed into QP rows after the
-// rotor-force rows, every row softened by one slack s (cost ρs + ½ρs²).
+// rotor-force rows, every row softened by one slack s (cost ρs + ½ρs²;
+// soft_rows.hpp).
 // Row (k, c) is nᵀ Γ_a,p(k, ·) - nᵀ Γ_b,p(k, ·) for a pair, nᵀ Γ_a,p(k, ·) for
 // an obstacle, with n the unit normal of the distance at the plan.
 
@@ -13,6 +14,7 @@
 
 #include "cotrack/ocp/distance_constraints.hpp"
 #include "cotrack/ocp/tracking/avoidance_cost.hpp"
+#include "cotrack/ocp/tracking/soft_rows.hpp"
 #include "cotrack/ocp/tracking/workspace.hpp"
 
 namespace cotrack::tracking {
@@ -28,21 +30,22 @@ class DistanceRows {
     return enabled ? L::K * (L::K - 1) / 2 + L::K * max_obstacles : 0;
   }
 
-  DistanceRows(bool enabled, int max_obstacles)
-      : per_node_(rows_per_node(enabled, max_obstacles)),
+  /// The rows from QP row `first` on, softened by QP variable `slack`.
+  DistanceRows(bool enabled, int max_obstacles, int first, int slack)
+      : per_node_(rows_per_node(enabled, max_obstacles)), block_{first, N * per_node_, slack},
         lin_(static_cast<std::size_t>(N * per_node_), DistanceLinearization{}) {}
 
   /// Rows per node (0: constraints off).
   int per_node() const { return per_node_; }
   /// Rows in all (N nodes).
   int rows() const { return N * per_node_; }
+  /// Where the rows and their slack are in the QP.
+  const SoftRowBlock& block() const { return block_; }
 
-  /// Writes the rows (the bottom rows() rows of A, slack column num_variables)
-  /// linearised at the plan of w.
+  /// Writes the rows linearised at the plan of w.
   void build(const Workspace<L>& w, const ObstacleSet& obstacles, Eigen::MatrixXd& A) {
-    auto rows = A.bottomRows(N * per_node_);
-    rows.setZero();
-    rows.col(L::num_variables).setOnes();  // every row softened by the one slack s
+    block_.clear(A);
+    auto rows = block_.rows(A);
     for (int k = 1; k <= N; ++k) {
       const int row0 = (k - 1) * per_node_;
       int c = 0;
@@ -81,11 +84,12 @@ class DistanceRows {
   /// d_min at once from inside makes the QP plan bang-bang separations that
   /// overshoot by metres. A row that asks more than the rate bounds can give is
   /// relaxed to half the most they can give (never below 0, "no closer than the
-  /// current prediction"). Whatever remains infeasible goes into the slack.
-  /// `first` is the rows' first index in A. Returns whether any row was relaxed.
+  /// current prediction", SoftRowBlock::relax_out_of_reach). Whatever remains
+  /// infeasible goes into the slack. Returns whether any row was relaxed.
   bool bounds(const DistanceConstraintSettings& dc, const Workspace<L>& w, const ObstacleSet& obstacles, double h,
-              int first, const Eigen::MatrixXd& A, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub,
-              Eigen::VectorXd& lbA, Eigen::VectorXd& ubA) const {
+              const Eigen::MatrixXd& A, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub, Eigen::VectorXd& lbA,
+              Eigen::VectorXd& ubA) const {
+    const int first = block_.first;
     constexpr double inf = std::numeric_limits<double>::infinity();
     auto z_position = [&](auto I, int k) {
       return Vec3<double>(std::get<I>(w.agents).z[k].template segment<3>(L::template Agent<decltype(I)::value>::ip));
@@ -126,30 +130,12 @@ class DistanceRows {
         }
       });
     }
-    bool relaxed = false;
-    for (int r = first; r < A.rows(); ++r) {
-      ubA(r) = inf;
-      if (!std::isfinite(lbA(r))) continue;
-      // Range of the row over the box lb ≤ Δu ≤ ub (without the slack).
-      const auto row = A.row(r).head(L::num_variables);
-      const double reach_hi =
-          row.cwiseMax(0.0).dot(ub.head(L::num_variables)) + row.cwiseMin(0.0).dot(lb.head(L::num_variables));
-      if (lbA(r) > reach_hi) {
-        lbA(r) = std::max(0.0, 0.5 * reach_hi);
-        relaxed = true;
-      }
-    }
-    return relaxed;
-  }
-
-  /// Drops every row (lower bounds to -inf): the last resort when the QP with
-  /// them is infeasible even with the slack.
-  void drop(Eigen::VectorXd& lbA) const {
-    lbA.tail(N * per_node_).setConstant(-std::numeric_limits<double>::infinity());
+    return block_.relax_out_of_reach(L::num_variables, A, lb, ub, lbA, ubA);
   }
 
  private:
   int per_node_;
+  SoftRowBlock block_;
   std::vector<DistanceLinearization> lin_;  // per row, at the plan
 };
 

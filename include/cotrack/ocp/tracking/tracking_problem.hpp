@@ -11,6 +11,7 @@
 //   coupling_rows.hpp    condensing of the perception and avoidance rows
 //   force_rows.hpp       rotor force rows and rate bounds
 //   distance_rows.hpp    hard minimum-distance rows with their slack
+//   fov_rows.hpp         hard field-of-view rows with their slack
 // The target's predicted positions at the nodes are a parameter; P at node 0 is
 // the filter's covariance (Measurement::p0).
 
@@ -27,6 +28,7 @@
 #include "cotrack/ocp/tracking/coupling_rows.hpp"
 #include "cotrack/ocp/tracking/distance_rows.hpp"
 #include "cotrack/ocp/tracking/force_rows.hpp"
+#include "cotrack/ocp/tracking/fov_rows.hpp"
 #include "cotrack/ocp/tracking/lost_target_pull.hpp"
 #include "cotrack/ocp/tracking/perception_cost.hpp"
 #include "cotrack/ocp/tracking/plan.hpp"
@@ -63,6 +65,8 @@ class TrackingProblem {
     bool bounds = false;            ///< a force row out of reach (NmpcResult::bounds_relaxed)
     bool distance = false;          ///< a distance row out of reach (NmpcResult::distance_relaxed)
     double distance_violation = 0;  ///< the slack of the last applied step [m]
+    bool fov = false;               ///< a field-of-view row out of reach (NmpcResult::fov_relaxed)
+    double fov_violation = 0;       ///< the field-of-view slack of the last applied step [cos α]
   };
 
   /// Allocates all storage; `settings` must be valid (NmpcSettings::validate).
@@ -70,13 +74,16 @@ class TrackingProblem {
       : team_(std::move(team)), covariance_{target}, settings_(settings), h_(settings.horizon / N),
         tau_(settings.control_period > 0 ? settings.control_period : settings.horizon / N), limits_(team_),
         obstacles_(settings.max_obstacles),
-        distance_(settings.distance_constraints.enabled, settings.max_obstacles),
+        distance_(settings.distance_constraints.enabled, settings.max_obstacles, L::num_force_rows, num_variables),
+        fov_(settings.fov_constraints, L::num_force_rows + distance_.rows(),
+             num_variables + (distance_.per_node() > 0 ? 1 : 0)),
         rows_per_node_(L::perception_rows + K * (K - 1) / 2 + K * settings.max_obstacles), coupling_(rows_per_node_),
-        ws_(std::make_unique<Workspace<L>>()), qp_variables_(num_variables + (distance_.per_node() > 0 ? 1 : 0)) {
+        ws_(std::make_unique<Workspace<L>>()),
+        qp_variables_(num_variables + (distance_.per_node() > 0 ? 1 : 0) + (fov_.per_node() > 0 ? 1 : 0)) {
     ws_->size_coupling(rows_per_node_);
     H_.setZero(qp_variables_, qp_variables_);
     g_.setZero(qp_variables_);
-    A_.setZero(L::num_force_rows + distance_.rows(), qp_variables_);
+    A_.setZero(L::num_force_rows + distance_.rows() + fov_.rows(), qp_variables_);
     lb_.setZero(qp_variables_);
     ub_.setZero(qp_variables_);
     lbA_.setZero(A_.rows());
@@ -191,8 +198,14 @@ class TrackingProblem {
     }
     coupling_.condense(settings_, w, H_);
     if (distance_.per_node() > 0) {
-      H_(num_variables, num_variables) = settings_.distance_constraints.violation_weight;
+      const int s = distance_.block().slack;
+      H_(s, s) = settings_.distance_constraints.violation_weight;
       distance_.build(w, obstacles_, A_);
+    }
+    if (fov_.per_node() > 0) {
+      const int s = fov_.block().slack;
+      H_(s, s) = settings_.fov_constraints.violation_weight;
+      fov_.build(w, team_, target_, A_);
     }
   }
 
@@ -200,7 +213,7 @@ class TrackingProblem {
   const Eigen::MatrixXd& hessian() const { return H_; }
   const Eigen::MatrixXd& constraints() const { return A_; }
   /// True when the rows never change between linearisations (only force rows).
-  bool constraint_rows_fixed() const { return distance_.per_node() == 0; }
+  bool constraint_rows_fixed() const { return distance_.per_node() == 0 && fov_.per_node() == 0; }
   /// False if the linearisation produced non-finite numbers. A non-finite
   /// coupling row reaches H through the rank update, and a sum is non-finite if
   /// any term is: one pass instead of Eigen's allFinite.
@@ -210,13 +223,17 @@ class TrackingProblem {
 
   /// g(Δx0) and the bounds for the measurement: propagates the zero-input
   /// prediction z (initial change plus the multiple-shooting gaps) and the cost
-  /// slopes along it, then bounds the force and distance rows.
+  /// slopes along it, then bounds the force, distance and field-of-view rows.
   void set_qp_vectors(const Measurement& m) {
     relaxations_.bounds = build_gradient_and_bounds(m) || relaxations_.bounds;
     if (distance_.per_node() > 0)
-      relaxations_.distance = distance_.bounds(settings_.distance_constraints, *ws_, obstacles_, h_,
-                                               L::num_force_rows, A_, lb_, ub_, lbA_, ubA_) ||
-                              relaxations_.distance;
+      relaxations_.distance =
+          distance_.bounds(settings_.distance_constraints, *ws_, obstacles_, h_, A_, lb_, ub_, lbA_, ubA_) ||
+          relaxations_.distance;
+    if (fov_.per_node() > 0)
+      relaxations_.fov =
+          fov_.bounds(settings_.fov_constraints, *ws_, team_, target_, h_, A_, lb_, ub_, lbA_, ubA_) ||
+          relaxations_.fov;
   }
   const Eigen::VectorXd& gradient() const { return g_; }
   const Eigen::VectorXd& lower_bounds() const { return lb_; }
@@ -224,23 +241,31 @@ class TrackingProblem {
   const Eigen::VectorXd& row_lower_bounds() const { return lbA_; }
   const Eigen::VectorXd& row_upper_bounds() const { return ubA_; }
 
-  /// Drops the soft (distance) rows after an infeasible QP; false if there are none.
+  /// Drops the soft (distance and field-of-view) rows after an infeasible QP;
+  /// false if there are none.
   bool drop_soft_rows() {
-    if (distance_.per_node() == 0) return false;
-    distance_.drop(lbA_);
+    if (constraint_rows_fixed()) return false;
+    distance_.block().drop(lbA_);
+    fov_.block().drop(lbA_);
     return true;
   }
+  /// Whether the problem has distance rows and field-of-view rows.
+  bool has_distance_rows() const { return distance_.per_node() > 0; }
+  bool has_fov_rows() const { return fov_.per_node() > 0; }
   /// Takes Δu from a QP solution, clipped to the simple bounds and, if it
   /// misses a force row by more than NmpcSettings::plan_force_tolerance (a
   /// capped QP's iterate, or a badly rounded one), moved onto the force rows
-  /// (move_onto_force_rows). The distance slack is the solution's, or, for a
-  /// moved step, the least slack its distance rows need.
+  /// (move_onto_force_rows). The distance and field-of-view slacks are the
+  /// solution's, or, for a moved step, the least slack its rows need.
   void take_step(const Eigen::VectorXd& solution) {
     du_ = solution.head(num_variables).cwiseMax(lb_.head(num_variables)).cwiseMin(ub_.head(num_variables));
     force_rows_missed_ = !force_rows_hold<L>(A_, du_, lbA_, ubA_, settings_.plan_force_tolerance);
     if (force_rows_missed_) move_onto_force_rows<L>(lb_, ub_, lbA_, ubA_, h_, du_);
-    if (qp_variables_ > num_variables)
-      relaxations_.distance_violation = force_rows_missed_ ? distance_slack() : std::max(0.0, solution(num_variables));
+    const auto slack = [&](const SoftRowBlock& b) {
+      return force_rows_missed_ ? b.least_slack(A_, du_, lbA_) : std::max(0.0, solution(b.slack));
+    };
+    if (distance_.per_node() > 0) relaxations_.distance_violation = slack(distance_.block());
+    if (fov_.per_node() > 0) relaxations_.fov_violation = slack(fov_.block());
   }
   /// The last QP step Δu (node-major, then agents).
   const Eigen::VectorXd& last_step() const { return du_; }
@@ -426,14 +451,6 @@ class TrackingProblem {
     return u;
   }
 
-  /// The least s ≥ 0 with which the step du_ meets every distance row [m].
-  double distance_slack() const {
-    double s = 0;
-    for (int r = L::num_force_rows; r < A_.rows(); ++r)
-      if (std::isfinite(lbA_(r))) s = std::max(s, lbA_(r) - A_.row(r).head(num_variables).dot(du_));
-    return s;
-  }
-
   /// The gradient and the simple and force-row bounds (see set_qp_vectors).
   /// Returns whether a force row was relaxed.
   bool build_gradient_and_bounds(const Measurement& m) {
@@ -473,11 +490,14 @@ class TrackingProblem {
     });
     coupling_.add_gradient(w, g_);
     const bool relaxed = force_bounds(w, limits_, h_, lb_, ub_, lbA_, ubA_);
-    if (qp_variables_ > num_variables) {  // the distance rows' slack s ≥ 0 at cost ρs + ½ρs²
-      g_(num_variables) = settings_.distance_constraints.violation_weight;
-      lb_(num_variables) = 0;
-      ub_(num_variables) = std::numeric_limits<double>::infinity();
-    }
+    // The soft rows' slacks s ≥ 0 at cost ρs + ½ρs².
+    const auto slack_bounds = [&](const SoftRowBlock& b, double weight) {
+      g_(b.slack) = weight;
+      lb_(b.slack) = 0;
+      ub_(b.slack) = std::numeric_limits<double>::infinity();
+    };
+    if (distance_.per_node() > 0) slack_bounds(distance_.block(), settings_.distance_constraints.violation_weight);
+    if (fov_.per_node() > 0) slack_bounds(fov_.block(), settings_.fov_constraints.violation_weight);
     return relaxed;
   }
 
@@ -489,10 +509,11 @@ class TrackingProblem {
   RotorLimits<TeamT> limits_;
   ObstacleSet obstacles_;
   DistanceRows<L> distance_;
+  FovRows<L> fov_;
   int rows_per_node_;
   CouplingRows<L> coupling_;
   std::unique_ptr<Workspace<L>> ws_;
-  int qp_variables_;  // Δu, plus the distance rows' slack when they are on
+  int qp_variables_;  // Δu, plus the distance rows' and the field-of-view rows' slacks when they are on
   TargetPrediction target_;
   Eigen::MatrixXd H_, A_;
   Eigen::VectorXd g_, lb_, ub_, lbA_, ubA_, du_;

@@ -1,0 +1,117 @@
+#pragma once
+// Hard field-of-view constraints (as in Jacquet et al.'s perception-aware
+// NMPC): at every node k = 1..N of the horizon, for every selected agent,
+//   cos α_k = â(q_k)·r_k ≥ cos θ,
+// with â the unit optical axis (world) of the agent's camera, r_k the unit ray
+// from the camera centre to the predicted target at node k (the NMPC's target
+// prediction, a parameter) and θ the cone's half angle. The NMPC linearises
+// cos α in the agent's pose (p, q) at the plan, cos α + ∇cos αᵀ Δ(p, q) ≥ cos θ,
+// and condenses it into a QP row on Δu like the hard distance rows
+// (ocp/distance_constraints.hpp); node 0 is the measured state and carries no
+// row. The rows are softened by one slack of their own (in units of cos α).
+//
+// A multirotor's camera is body-fixed and it tilts to accelerate. The rows on
+// the optical axis can be held by tilting the camera towards a target that
+// moves off axis, which accelerates the body away from it, and the next plan
+// tilts further: in closed loop (tests/nmpc_fov_constraint_test.cpp) a lone
+// quadrotor kept a dashing target within the cone while it flew off tens of
+// metres. FovAxis::level measures the angle from the level axis instead (the
+// camera of the body levelled with its heading kept, Camera::level_axis_cosine):
+// a cone on where the body is, not how it is tilted, which tilting cannot
+// hold, so the body follows the target; the optical axis is then off the
+// level axis by the tilt, and θ must leave room for it.
+
+#include <cmath>
+#include <numbers>
+
+#include "cotrack/math/dual.hpp"
+#include "cotrack/math/types.hpp"
+#include "cotrack/model/camera.hpp"
+
+namespace cotrack {
+
+/// Which axis a field-of-view row measures the angle from.
+enum class FovAxis {
+  optical,  ///< the camera's optical axis (Camera::axis_cosine)
+  level     ///< the level axis (Camera::level_axis_cosine)
+};
+
+/// Settings of the hard field-of-view constraints; off by default.
+struct FovConstraintSettings {
+  bool enabled = false;
+  /// θ [rad]: the predicted target stays within this angle of the optical axis.
+  /// Choose it inside the camera's own field of view (Camera::fov_half_angle) to
+  /// keep the target where the camera really sees it.
+  double half_angle = 45 * std::numbers::pi / 180;
+  /// Which agents carry the rows: bit i selects agent i (all by default). A team
+  /// must have at least one selected agent (TrackingNmpc checks at construction).
+  unsigned agents = ~0u;
+  /// Constraint tightening [rad]: the rows ask for θ - back_off. They hold for
+  /// the NMPC's model and its target prediction at the nodes; the plant, the
+  /// target's true path and the flight between nodes differ, and the back-off
+  /// is what is kept in hand for that.
+  double back_off = 0.0;
+  /// Exact-penalty weight on the largest violation s ≥ 0 of the linearised rows,
+  /// in units of cos α (the QP minimises violation_weight·s + ½·violation_weight·s²).
+  double violation_weight = 1e4;
+  /// A target already outside the cone is brought back gradually: node k asks
+  /// for α_k ≤ max(θ, α_0 - recovery_rate·t_k), α_0 the measured angle [rad/s].
+  /// Asking for θ at once would make the QP plan the hardest turn it can.
+  double recovery_rate = 1.0;
+  /// Trust region [rad]: a plan outside the cone at node k is asked back by at
+  /// most this much per iteration, α_k ≤ max(θ, α_k,plan - max_correction).
+  /// cos α is linearised at the plan and is far from linear over tens of
+  /// degrees; asking for the whole cone at once made the QP plan steps that the
+  /// linearisation got wrong (in closed loop a quadrotor turned upside down).
+  double max_correction = 5 * std::numbers::pi / 180;
+  /// The axis the angle is measured from (file comment).
+  FovAxis axis = FovAxis::optical;
+
+  /// nullptr when valid, else what is wrong.
+  const char* validate() const {
+    if (!(half_angle > 0) || !(half_angle < std::numbers::pi / 2))
+      return "fov constraint half_angle must be in (0, pi/2) rad";
+    if (!(back_off >= 0) || !(back_off < half_angle))
+      return "fov constraint back_off must be >= 0 and below half_angle";
+    if (!(violation_weight > 0) || !std::isfinite(violation_weight))
+      return "fov constraint violation_weight must be > 0";
+    if (!(recovery_rate > 0) || !std::isfinite(recovery_rate)) return "fov constraint recovery_rate must be > 0";
+    if (!(max_correction > 0) || !std::isfinite(max_correction)) return "fov constraint max_correction must be > 0";
+    return nullptr;
+  }
+
+  /// True if agent `agent` (0-based) carries the rows.
+  bool selects(int agent) const { return agent >= 0 && agent < 32 && ((agents >> agent) & 1u) != 0; }
+  /// The half angle the rows ask for [rad].
+  double planned_half_angle() const { return half_angle - back_off; }
+};
+
+/// cos α of a camera on a body at (p, q) seeing `target`, and its gradient with
+/// respect to the pose, columns (p [1/m] | q).
+struct FovLinearization {
+  double cosine = 1;
+  Vec<double, 7> gradient = Vec<double, 7>::Zero();
+  /// False for a degenerate geometry (camera at the target, non-finite input):
+  /// no direction to constrain, the row is left out.
+  bool valid = false;
+};
+
+/// The linearisation of cos α from `axis` at (p, q) for `target`.
+inline FovLinearization linearize_fov(const Camera& camera, const Vec3<double>& p, const Vec4<double>& q,
+                                      const Vec3<double>& target, FovAxis axis = FovAxis::optical) {
+  FovLinearization out;
+  if (camera.check(p, q, target) != CameraGeometry::ok) return out;
+  using D = Dual<double, 7>;
+  Vec3<D> pd;
+  Vec4<D> qd;
+  for (int i = 0; i < 3; ++i) pd(i) = D::variable(p(i), i);
+  for (int i = 0; i < 4; ++i) qd(i) = D::variable(q(i), 3 + i);
+  const Vec3<D> t = target.cast<D>();
+  const D c = axis == FovAxis::optical ? camera.axis_cosine(pd, qd, t) : camera.level_axis_cosine(pd, qd, t);
+  out.cosine = c.a;
+  out.gradient = c.d;
+  out.valid = std::isfinite(c.a) && c.d.allFinite();
+  return out;
+}
+
+}  // namespace cotrack
