@@ -39,7 +39,7 @@ enum class FovAxis {
 /// Settings of the hard field-of-view constraints; off by default.
 struct FovConstraintSettings {
   bool enabled = false;
-  /// θ [rad]: the predicted target stays within this angle of the optical axis.
+  /// θ [rad]: the predicted target stays within this angle of the axis (`axis`).
   /// Choose it inside the camera's own field of view (Camera::fov_half_angle) to
   /// keep the target where the camera really sees it.
   double half_angle = 45 * std::numbers::pi / 180;
@@ -62,7 +62,8 @@ struct FovConstraintSettings {
   /// most this much per iteration, α_k ≤ max(θ, α_k,plan - max_correction).
   /// cos α is linearised at the plan and is far from linear over tens of
   /// degrees; asking for the whole cone at once made the QP plan steps that the
-  /// linearisation got wrong (in closed loop a quadrotor turned upside down).
+  /// linearisation got wrong (without it, the dash of
+  /// tests/nmpc_fov_constraint_test.cpp tumbled the quadrotor: 135° off axis).
   double max_correction = 5 * std::numbers::pi / 180;
   /// The axis the angle is measured from (file comment).
   FovAxis axis = FovAxis::optical;
