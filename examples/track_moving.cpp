@@ -30,26 +30,34 @@
 //
 // --fov DEG turns on the hard field-of-view constraint (NmpcSettings::
 // fov_constraints, docs/user-guide.md): every agent keeps the predicted target
-// within DEG of its optical axis at every node (--fov_axis level: of its
-// level axis, FovAxis), --fov_back_off DEG tightens the rows by that much. first_loss_s is the first time an agent lost sight
+// within DEG of its optical axis and of its level axis at every node
+// (--fov_axis optical or level: only one of them, FovAxis), --fov_back_off DEG
+// tightens the rows by that much. first_loss_s is the first time an agent lost sight
 // of the target (-1: never), qp_failed and qp_capped count the steps whose QP
 // failed or hit its iteration cap, fov_relaxed_steps the steps whose field-of-
 // view rows were relaxed or took slack, fov_violation_max the largest slack
-// (in units of cos α).
+// (in units of cos α). fov_angle_max_deg is the largest true angle between an
+// agent's optical axis and the true target, fov_exceeded_s the first time it
+// went above --fov (-1: never), tilt_max_deg the largest tilt of a body from
+// level (all from the true state, after perception starts), step_us_p50 the
+// median control step.
 //
 // Output: track_moving_<agents>.csv (truth, estimate, per-agent positions,
 // measurements, rotor forces and rates with bounds) and the summary
 // rms_estimate_error_m, visible_fraction, max_force_violation_N,
 // max_rate_violation, lost_events, never_regained, regain_max_s, first_loss_s,
-// qp_failed, qp_capped, fov_relaxed_steps, fov_violation_max.
+// qp_failed, qp_capped, fov_relaxed_steps, fov_violation_max, fov_angle_max_deg,
+// fov_exceeded_s, tilt_max_deg, step_us_p50.
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <numbers>
 #include <string>
 #include <vector>
 
+#include <cotrack/math/quaternion.hpp>
 #include <cotrack/sim/csv_writer.hpp>
 
 #include "common/cli.hpp"
@@ -73,7 +81,7 @@ int main(int argc, char** argv) {
                                      {"pull_scale", "scale of the lost-target pull [m] (default: common/tuning.hpp)"},
                                      {"fov", "hard field-of-view constraint: half angle [deg] (default off)"},
                                      {"fov_back_off", "tightening of the field-of-view rows [deg] (default 0)"},
-                                     {"fov_axis", "optical (default) or level: the axis of the field-of-view cone"}});
+                                     {"fov_axis", "optical, level or optical_and_level (default): the axes of the field-of-view rows"}});
   const int agents = static_cast<int>(opt.number("agents", 2));
   if (agents != 1 && agents != 2) {
     std::fprintf(stderr, "--agents must be 1 or 2\n");
@@ -94,12 +102,15 @@ int main(int argc, char** argv) {
   e.nmpc.fov_constraints.enabled = opt.number("fov", 0) > 0;
   e.nmpc.fov_constraints.half_angle = opt.number("fov", 45) * deg;
   e.nmpc.fov_constraints.back_off = opt.number("fov_back_off", 0) * deg;
-  const auto axis = opt.extra.find("fov_axis");
-  if (axis != opt.extra.end() && axis->second != "optical" && axis->second != "level") {
-    std::fprintf(stderr, "--fov_axis must be optical or level\n");
-    return 2;
+  if (const auto axis = opt.extra.find("fov_axis"); axis != opt.extra.end()) {
+    if (axis->second == "optical") e.nmpc.fov_constraints.axis = FovAxis::optical;
+    else if (axis->second == "level") e.nmpc.fov_constraints.axis = FovAxis::level;
+    else if (axis->second == "optical_and_level") e.nmpc.fov_constraints.axis = FovAxis::optical_and_level;
+    else {
+      std::fprintf(stderr, "--fov_axis must be optical, level or optical_and_level\n");
+      return 2;
+    }
   }
-  e.nmpc.fov_constraints.axis = axis != opt.extra.end() && axis->second == "level" ? FovAxis::level : FovAxis::optical;
   e.scenario.duration = duration;
   e.scenario.perception_start = perception_start;
   // A walk with a change of velocity every 8 s and a 2 s dash at 49 s (the
@@ -141,7 +152,9 @@ int main(int argc, char** argv) {
 
   double err2 = 0, max_force = 0, max_rate = 0;
   int samples = 0, visible = 0, steps = 0, qp_failed = 0, qp_capped = 0, fov_relaxed = 0;
-  double fov_violation_max = 0;
+  double fov_violation_max = 0, fov_angle_max = 0, fov_exceeded_at = -1, tilt_max = 0;
+  const double fov_limit = opt.number("fov", 0) * deg;
+  std::vector<double> step_us;
   SightLosses losses(agents, perception_start);
   const char* plant = run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
     csv.add(r.time).add(r.target_position).add(r.estimate_position).add(r.trace_P).add(r.planned_trace_P);
@@ -154,7 +167,17 @@ int main(int argc, char** argv) {
       csv.add(a.force_min(0)).add(a.force_max(0)).add(a.rate_min(0)).add(a.rate_max(0));
       max_force = std::max(max_force, a.force_violation);
       max_rate = std::max(max_rate, a.rate_violation);
+      if (r.time >= perception_start) {
+        const Camera& camera = e.cameras[static_cast<std::size_t>(i)];
+        const Mat3<double> R = quat_to_rotation<double>(a.attitude.normalized());
+        const Vec3<double> ray = r.target_position - (a.position + R * camera.offset);
+        const double angle = std::acos(std::clamp((R * camera.mounting.col(2)).dot(ray.normalized()), -1.0, 1.0));
+        fov_angle_max = std::max(fov_angle_max, angle);
+        if (fov_limit > 0 && angle > fov_limit && fov_exceeded_at < 0) fov_exceeded_at = r.time;
+        tilt_max = std::max(tilt_max, std::acos(std::clamp(R(2, 2), -1.0, 1.0)));
+      }
     }
+    step_us.push_back(r.step_us());
     losses.observe(r);
     qp_failed += r.nmpc.status == NmpcStatus::QpFailed;
     qp_capped += r.nmpc.status == NmpcStatus::QpIterationLimit;
@@ -189,6 +212,11 @@ int main(int argc, char** argv) {
   s.add("qp_capped", qp_capped);
   s.add("fov_relaxed_steps", fov_relaxed);
   s.add("fov_violation_max", fov_violation_max);
+  s.add("fov_angle_max_deg", fov_angle_max / deg);
+  s.add("fov_exceeded_s", fov_exceeded_at);
+  s.add("tilt_max_deg", tilt_max / deg);
+  std::nth_element(step_us.begin(), step_us.begin() + static_cast<std::ptrdiff_t>(step_us.size() / 2), step_us.end());
+  s.add("step_us_p50", step_us.empty() ? 0.0 : step_us[step_us.size() / 2]);
   s.expect(visible_fraction >= 0.98, "at least one agent sees the target at least 98 % of the time");
   s.expect(never_regained == 0 && regain_max <= 3, "every loss of sight is regained within 3 s");
   s.expect(max_force <= 1e-9, "rotor forces stay within their bounds");

@@ -2,9 +2,10 @@
 // (preparation and feedback) makes no heap allocation, counted at the malloc
 // level (tests/alloc_counter.hpp, which sees Eigen's allocations too), for
 // teams of 1, 2, 4 and 8 quadrotors with every coupling term on: perception,
-// soft avoidance, hard distance rows with obstacles, hard field-of-view rows. The eight-quadrotor team
-// has more than 128 active coupling rows per group of nodes, the size at which
-// condensing used to fall back to Eigen's (allocating) rank update. The first
+// soft avoidance, hard distance rows with obstacles, hard field-of-view rows
+// (optical and level axes). The eight-quadrotor team has more than 128 active
+// coupling rows per group of nodes, the size at which condensing used to fall
+// back to Eigen's (allocating) rank update. The first
 // step (which builds the plan), warm steps, and the rejected-input paths are
 // all counted.
 #include "alloc_counter.hpp"
@@ -87,8 +88,14 @@ void control_step_allocates_nothing() {
   CHECK(counted_step(x, indefinite).status == NmpcStatus::InvalidCovariance);
   std::printf("%d agents: %ld allocations in 8 control steps, %d of 6 from a new plan\n", K, allocations, planned);
   CHECK(allocations == 0);
-  // Allocation-free only means something if the full path ran.
+  // Allocation-free only means something if the full path ran, the
+  // field-of-view rows (one per agent, node and axis, after the force and
+  // distance rows) built too.
   CHECK(planned == 6);
+  constexpr int N = 20, force_rows = N * TeamT::nu, distance_rows = N * (K * (K - 1) / 2 + 2 * K);
+  const Eigen::MatrixXd& A = nmpc.qp_constraints();
+  CHECK(A.rows() == force_rows + distance_rows + N * 2 * K);
+  CHECK(A.block(force_rows + distance_rows, 0, N * 2 * K, N * TeamT::nu).norm() > 0);
 }
 
 }  // namespace

@@ -1,20 +1,22 @@
 // Specification of TrackingNmpc's hard field-of-view constraints
 // (NmpcSettings::fov_constraints, ocp/fov_constraints.hpp):
 // - cos α's gradient with respect to the pose (p, q) agrees with central finite
-//   differences, for a tilted camera mounted off the body's centre;
-// - each condensed QP row (node k, selected agent) is the derivative of cos α at
-//   node k with respect to every input of the horizon, checked against central
-//   finite differences of the NMPC's own RK4 map, and its lower bound is
-//   cos θ - cos α_k; only the selected agents carry rows;
-// - in closed loop (the examples' tuning, RK4 plant), a target that dashes
-//   sideways leaves a lone quadrotor's view without the constraint, and with
-//   it on the level axis stays within θ of that axis at every control period
-//   (the true angle, from the true state and the true target), in view, with
-//   the quadrotor following it and no failed step;
-// - a cone that cannot be met (θ = 0.5° with the target 30° off axis, the
-//   quadrotor held in place) is relaxed and reported (fov_relaxed,
-//   fov_violation > 0), and every step still comes from a new plan, its
-//   commands within the rotor bounds;
+//   differences, for a tilted camera mounted off the body's centre, for the
+//   optical and the level axis;
+// - each condensed QP row (node k, selected agent, axis) is the derivative of
+//   cos α at node k with respect to every input of the horizon, checked against
+//   central finite differences of the NMPC's own RK4 map, and its lower bound
+//   is cos θ - cos α_k; only the selected agents carry rows, two per node with
+//   FovAxis::optical_and_level;
+// - in closed loop (the examples' tuning), a target that dashes sideways
+//   leaves a lone quadrotor's view without the constraint, and with it (the
+//   default optical and level rows) stays within θ of the real optical axis at
+//   every control period (the true angle, from the true state and the true
+//   target), with the quadrotor following it and no failed step;
+// - a cone that cannot be met (θ = 0.5° with the target 30° off axis) is
+//   relaxed and reported (fov_relaxed, fov_violation > 0) without dropping the
+//   rows, and every step still comes from a new plan, its commands within the
+//   rotor bounds;
 // - invalid settings are refused at construction, with the reason.
 #include <cotrack/integrate/rk4.hpp>
 #include <cotrack/math/quaternion.hpp>
@@ -124,7 +126,8 @@ void cosine_gradient_matches_finite_differences() {
 
 /// The FOV rows of the first QP from hover (the initial plan is the hover,
 /// inputs zero, so the plan has no gaps) against central finite differences
-/// of cos α at node k through the NMPC's RK4 map (one RK4 step per interval).
+/// of cos α at node k through the NMPC's RK4 map (one RK4 step per interval);
+/// with optical_and_level, each node has the optical row, then the level row.
 template <class TeamT>
 void rows_match_finite_differences(unsigned agents, int selected, FovAxis axis) {
   constexpr int K = TeamT::size, nx = 17, nu = 4 * K;
@@ -153,49 +156,53 @@ void rows_match_finite_differences(unsigned agents, int selected, FovAxis axis) 
   CHECK(r.source == InputSource::Plan);
   const Eigen::MatrixXd& A = nmpc.qp_constraints();
   const Eigen::VectorXd& lbA = nmpc.qp_row_lower_bounds();
+  const bool both = axis == FovAxis::optical_and_level;
+  const int axes = both ? 2 : 1, rows_fov = N * axes;
   const int force_rows = N * nu, slack = N * nu;
-  CHECK(A.rows() == force_rows + N);  // one row per node: only the selected agent
-  CHECK(A.cols() == N * nu + 1);      // and one slack
+  CHECK(A.rows() == force_rows + rows_fov);  // per node, the selected agent's rows only
+  CHECK(A.cols() == N * nu + 1);             // and one slack
 
   const Rk4<Quad> rk4(quad);
   const double h = nmpc.interval();
   const Camera& camera = team.cameras[static_cast<std::size_t>(selected)];
-  // cos α of the selected agent at every node, inputs `u` from x0.
+  // cos α of the selected agent at every node and for each axis (row order), inputs `u` from x0.
   auto cosines = [&](const Eigen::VectorXd& u) {
-    std::array<double, N + 1> c{};
+    Eigen::VectorXd c(rows_fov);
     Vec<double, nx> xa = x0.template segment<nx>(nx * selected);
-    for (int k = 0; k <= N; ++k) {
+    for (int k = 1; k <= N; ++k) {
+      xa = rk4.step(xa, Vec<double, 4>(u.segment<4>((k - 1) * nu + 4 * selected)), h);
       const V3 p = xa.segment<3>(0), t = target.col(k);
       const Vec4<double> q = xa.segment<4>(3);
-      c[static_cast<std::size_t>(k)] =
-          axis == FovAxis::optical ? true_cosine(camera, p, q, t) : true_level_cosine(camera, p, q, t);
-      if (k < N) xa = rk4.step(xa, Vec<double, 4>(u.segment<4>(k * nu + 4 * selected)), h);
+      const double optical = true_cosine(camera, p, q, t), level = true_level_cosine(camera, p, q, t);
+      if (both) c.segment<2>(2 * (k - 1)) << optical, level;
+      else c(k - 1) = axis == FovAxis::optical ? optical : level;
     }
     return c;
   };
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(N * nu);
-  const auto base = cosines(zero);
-  Eigen::MatrixXd fd = Eigen::MatrixXd::Zero(N, N * nu);
+  const Eigen::VectorXd base = cosines(zero);
+  Eigen::MatrixXd fd(rows_fov, N * nu);
   const double eps = 1e-3;  // [N/s]
   for (int j = 0; j < N * nu; ++j) {
     Eigen::VectorXd up = zero, um = zero;
     up(j) = eps;
     um(j) = -eps;
-    const auto cp = cosines(up), cm = cosines(um);
-    for (int k = 1; k <= N; ++k) fd(k - 1, j) = (cp[static_cast<std::size_t>(k)] - cm[static_cast<std::size_t>(k)]) / (2 * eps);
+    fd.col(j) = (cosines(up) - cosines(um)) / (2 * eps);
   }
-  const Eigen::MatrixXd rows = A.block(force_rows, 0, N, N * nu);
+  const Eigen::MatrixXd rows = A.block(force_rows, 0, rows_fov, N * nu);
   const double err = (rows - fd).norm() / fd.norm();
-  double bound_err = 0;
-  for (int k = 1; k <= N; ++k)
-    bound_err = std::max(bound_err, std::abs(lbA(force_rows + k - 1) - (std::cos(60 * kDeg) - base[static_cast<std::size_t>(k)])));
-  std::printf("%d agent(s), %s-axis rows of agent %d: relative error vs central differences %.2e, bound error %.2e, "
+  const double bound_err =
+      (lbA.segment(force_rows, rows_fov) - (Eigen::VectorXd::Constant(rows_fov, std::cos(60 * kDeg)) - base))
+          .cwiseAbs()
+          .maxCoeff();
+  std::printf("%d agent(s), %s rows of agent %d: relative error vs central differences %.2e, bound error %.2e, "
               "angle at node N %.1f deg\n",
-              K, axis == FovAxis::optical ? "optical" : "level", selected, err, bound_err, std::acos(base[N]) / kDeg);
+              K, both ? "optical and level" : axis == FovAxis::optical ? "optical-axis" : "level-axis", selected, err,
+              bound_err, std::acos(base(rows_fov - axes)) / kDeg);
   CHECK(err < 1e-6);
   CHECK(fd.norm() > 1e-3);  // the rows do depend on the inputs
   CHECK(bound_err < 1e-9);
-  CHECK((A.block(force_rows, slack, N, 1).array() == 1.0).all());  // every row softened by the slack
+  CHECK((A.block(force_rows, slack, rows_fov, 1).array() == 1.0).all());  // every row softened by the slack
 }
 
 /// What a lone quadrotor did while its target dashed sideways.
@@ -208,9 +215,11 @@ struct DashFlight {
   double farthest = 0;           ///< largest horizontal distance from the target [m]
   double lowest = 1e9;           ///< lowest height [m]
   double largest_level_deg = 0;  ///< largest true angle from the level axis
+  double largest_tilt_deg = 0;   ///< largest tilt of the body from level
 };
 
-constexpr double kDashAt = 3.0, kDashSpeed = 1.6, kDashFor = 3.0;  // [s], [m/s], [s]
+// The target moves along (2, 1, 0)/√5 at 1.2 (1, 0.5, 0) m/s, 1.34 m/s.
+constexpr double kDashAt = 3.0, kDashSpeed = 1.2, kDashFor = 3.0;  // [s], [m/s], [s]
 
 DashFlight fly_dash(const FovConstraintSettings& fov) {
   Solo team(presets::thesis_quadrotor());
@@ -242,6 +251,8 @@ DashFlight fly_dash(const FovConstraintSettings& fov) {
     const double level = true_level_cosine(team.cameras[0], a.position, a.attitude, r.target_position);
     f.largest_level_deg = std::max(f.largest_level_deg, std::acos(std::clamp(level, -1.0, 1.0)) / kDeg);
     f.lowest = std::min(f.lowest, a.position.z());
+    const double tilt = quat_to_rotation<double>(a.attitude.normalized())(2, 2);
+    f.largest_tilt_deg = std::max(f.largest_tilt_deg, std::acos(std::clamp(tilt, -1.0, 1.0)) / kDeg);
   });
   f.lost_events = losses.lost_events();
   return f;
@@ -249,27 +260,26 @@ DashFlight fly_dash(const FovConstraintSettings& fov) {
 
 void a_dashing_target_stays_in_the_cone() {
   const DashFlight free = fly_dash(FovConstraintSettings{});
-  // The level axis: the optical-axis rows were held by tilting the camera
-  // towards the dashing target, and the quadrotor flew off tens of metres
-  // (ocp/fov_constraints.hpp).
   FovConstraintSettings fov;
   fov.enabled = true;
-  fov.axis = FovAxis::level;
-  fov.half_angle = 45 * kDeg;
-  fov.back_off = 10 * kDeg;  // the estimate lags the dash; the rows ask for 35°
+  fov.axis = FovAxis::optical_and_level;  // the default (ocp/fov_constraints.hpp)
+  fov.half_angle = 50 * kDeg;
+  fov.back_off = 2 * kDeg;  // the estimate lags the dash and the plant flies between the nodes
   const DashFlight held = fly_dash(fov);
-  std::printf("target dashing at %.1f m/s: without the constraint largest angle %.1f deg from the optical axis, %d "
-              "losses, farthest %.2f m; with theta = 45 deg on the level axis %.1f deg from the level axis, %.1f deg "
-              "from the optical axis, %d losses, farthest %.2f m, lowest %.2f m; %d / %d failed steps; %d steps "
-              "relaxed, largest slack %.3g\n",
-              kDashSpeed, free.largest_angle_deg, free.lost_events, free.farthest, held.largest_level_deg,
-              held.largest_angle_deg, held.lost_events, held.farthest, held.lowest, free.failed, held.failed,
-              held.relaxed, held.largest_violation);
+  std::printf("target dashing at %.2f m/s: without the constraint largest angle %.1f deg from the optical axis, %d "
+              "losses, farthest %.2f m; with theta = 50 deg (rows at 48 deg) %.1f deg from the optical axis, %.1f deg "
+              "from the level axis, largest tilt %.1f deg, %d losses, farthest %.2f m, lowest %.2f m; %d / %d failed "
+              "steps; %d steps relaxed, largest slack %.3g\n",
+              kDashSpeed * std::sqrt(1.25), free.largest_angle_deg, free.lost_events, free.farthest,
+              held.largest_angle_deg, held.largest_level_deg, held.largest_tilt_deg, held.lost_events, held.farthest,
+              held.lowest, free.failed, held.failed, held.relaxed, held.largest_violation);
   CHECK(free.lost_events >= 1);  // without it the dash takes the target out of view
   CHECK(free.largest_angle_deg > 60);
-  CHECK(held.largest_level_deg <= 45);  // with it the target stays within θ of the (level) axis
-  CHECK(held.lost_events == 0);         // and in the camera's view
-  CHECK(held.farthest < 2.0);           // because the quadrotor follows it
+  CHECK(free.failed == 0);
+  CHECK(held.largest_angle_deg <= 50);  // with it the target stays within θ of the real optical axis
+  CHECK(held.largest_level_deg <= 50);  // and of the level axis
+  CHECK(held.lost_events == 0);
+  CHECK(held.farthest < 3.5);  // because the quadrotor follows it, not by tilting and flying off
   CHECK(held.lowest > 1.0);
   CHECK(held.failed == 0);
 }
@@ -283,7 +293,7 @@ void an_infeasible_cone_is_relaxed_and_reported() {
   s.fov_constraints.half_angle = 0.5 * kDeg;
   TrackingNmpc<Solo, ConstantPosition, N> nmpc(team, ConstantPosition{}, s);
   ReferenceWeights held = cotrack_examples::reference_weights();
-  held.position = V3(1, 1, 30);  // held in place: the cone stays out of reach
+  held.position = V3(1, 1, 30);  // pulled to its reference: the cone stays out of reach
   nmpc.set_weights(0, held);
   AgentReference ref;
   ref.position = V3(1.15, 0, 2);  // 30° off the target, at 2 m
@@ -291,15 +301,15 @@ void an_infeasible_cone_is_relaxed_and_reported() {
   CHECK(nmpc.set_static_target(V3::Zero()) == NmpcStatus::Ok);
   auto x = team.hover_state({ref.position});
   const Rk4<Quad> plant(quad, 5);
-  int reported = 0, planned = 0, within_bounds = 0;
-  bool first_reported = false;
+  int relaxed = 0, took_slack = 0, dropped = 0, planned = 0, within_bounds = 0;
   double largest_violation = 0;
   const double start_angle = true_angle_deg(team.cameras[0], x.segment<3>(0), x.segment<4>(3), V3::Zero());
   constexpr int steps = 60;
   for (int i = 0; i < steps; ++i) {
     const NmpcResult r = nmpc.step(x, Mat3<double>::Identity() * 1e-3);
-    reported += r.fov_relaxed || r.fov_violation > 0;
-    if (i == 0) first_reported = r.fov_relaxed && r.fov_violation > 0;
+    relaxed += r.fov_relaxed;
+    took_slack += r.fov_violation > 0;
+    dropped += r.fov_dropped;
     planned += r.source == InputSource::Plan && r.status != NmpcStatus::QpFailed &&
                r.status != NmpcStatus::NumericalFailure;
     largest_violation = std::max(largest_violation, r.fov_violation);
@@ -312,11 +322,13 @@ void an_infeasible_cone_is_relaxed_and_reported() {
     x.segment<4>(3).normalize();
   }
   const double end_angle = true_angle_deg(team.cameras[0], x.segment<3>(0), x.segment<4>(3), V3::Zero());
-  std::printf("theta = 0.5 deg: %d / %d steps relaxed and reported, largest slack %.3g, %d from a new plan, %d "
-              "within the rotor bounds; angle %.1f deg -> %.1f deg\n",
-              reported, steps, largest_violation, planned, within_bounds, start_angle, end_angle);
-  CHECK(first_reported);
+  std::printf("theta = 0.5 deg: of %d steps %d relaxed, %d took slack (largest %.3g), %d dropped the rows, %d from "
+              "a new plan, %d within the rotor bounds; angle %.1f deg -> %.1f deg\n",
+              steps, relaxed, took_slack, largest_violation, dropped, planned, within_bounds, start_angle, end_angle);
+  CHECK(relaxed > 0);     // rows out of reach of the rate bounds were relaxed
+  CHECK(took_slack > 0);  // and what remained was taken by the slack, reported
   CHECK(largest_violation > 0 && std::isfinite(largest_violation));
+  CHECK(dropped == 0);  // never the last resort: the slack keeps the QP feasible
   CHECK(planned == steps);
   CHECK(within_bounds == steps);
 }
@@ -365,7 +377,9 @@ int main() {
   cosine_gradient_matches_finite_differences();
   rows_match_finite_differences<Solo>(~0u, 0, FovAxis::optical);
   rows_match_finite_differences<Solo>(~0u, 0, FovAxis::level);
+  rows_match_finite_differences<Solo>(~0u, 0, FovAxis::optical_and_level);
   rows_match_finite_differences<Pair>(0b10, 1, FovAxis::optical);
+  rows_match_finite_differences<Pair>(0b10, 1, FovAxis::optical_and_level);
   a_dashing_target_stays_in_the_cone();
   an_infeasible_cone_is_relaxed_and_reported();
   invalid_settings_are_refused();

@@ -10,16 +10,20 @@
 // (ocp/distance_constraints.hpp); node 0 is the measured state and carries no
 // row. The rows are softened by one slack of their own (in units of cos α).
 //
-// A multirotor's camera is body-fixed and it tilts to accelerate. The rows on
-// the optical axis can be held by tilting the camera towards a target that
-// moves off axis, which accelerates the body away from it, and the next plan
-// tilts further: in closed loop (tests/nmpc_fov_constraint_test.cpp) a lone
-// quadrotor kept a dashing target within the cone while it flew off tens of
-// metres. FovAxis::level measures the angle from the level axis instead (the
-// camera of the body levelled with its heading kept, Camera::level_axis_cosine):
-// a cone on where the body is, not how it is tilted, which tilting cannot
-// hold, so the body follows the target; the optical axis is then off the
-// level axis by the tilt, and θ must leave room for it.
+// A multirotor's camera is body-fixed and it tilts to accelerate: to follow a
+// target that moves off to one side it tilts its camera away from it. Rows on
+// the optical axis alone can be held the other way, by tilting the camera
+// towards the target, which accelerates the body away from it, and the next
+// plan tilts further: in closed loop a lone quadrotor kept a dashing target
+// within the cone while it flew off tens of metres, and fell. Rows on the
+// level axis alone (the camera of the body levelled with its heading kept,
+// Camera::level_axis_cosine: a cone on where the body is, which tilting
+// cannot hold) make the body follow, but the real camera is off the level
+// axis by the tilt, which no back-off bounds: the harder the rows ask, the
+// more the body tilts to follow. FovAxis::optical_and_level (the default)
+// puts a row on each: the optical row is the camera's real cone, and the
+// level row closes the escape by tilting. The measurements behind the choice
+// are in docs/user-guide.md.
 
 #include <cmath>
 #include <numbers>
@@ -30,16 +34,18 @@
 
 namespace cotrack {
 
-/// Which axis a field-of-view row measures the angle from.
+/// Which axis the field-of-view rows measure the angle from.
 enum class FovAxis {
-  optical,  ///< the camera's optical axis (Camera::axis_cosine)
-  level     ///< the level axis (Camera::level_axis_cosine)
+  optical,           ///< the camera's optical axis (Camera::axis_cosine)
+  level,             ///< the level axis (Camera::level_axis_cosine)
+  optical_and_level  ///< a row on each, both asking for the same cone (file comment)
 };
 
 /// Settings of the hard field-of-view constraints; off by default.
 struct FovConstraintSettings {
   bool enabled = false;
-  /// θ [rad]: the predicted target stays within this angle of the axis (`axis`).
+  /// θ [rad]: the predicted target stays within this angle of the axis (`axis`,
+  /// each of them for optical_and_level).
   /// Choose it inside the camera's own field of view (Camera::fov_half_angle) to
   /// keep the target where the camera really sees it.
   double half_angle = 45 * std::numbers::pi / 180;
@@ -61,12 +67,11 @@ struct FovConstraintSettings {
   /// Trust region [rad]: a plan outside the cone at node k is asked back by at
   /// most this much per iteration, α_k ≤ max(θ, α_k,plan - max_correction).
   /// cos α is linearised at the plan and is far from linear over tens of
-  /// degrees; asking for the whole cone at once made the QP plan steps that the
-  /// linearisation got wrong (without it, the dash of
-  /// tests/nmpc_fov_constraint_test.cpp tumbled the quadrotor: 135° off axis).
+  /// degrees: a plan far outside the cone is brought back in steps that the
+  /// linearisation can be trusted for.
   double max_correction = 5 * std::numbers::pi / 180;
   /// The axis the angle is measured from (file comment).
-  FovAxis axis = FovAxis::optical;
+  FovAxis axis = FovAxis::optical_and_level;
 
   /// nullptr when valid, else what is wrong.
   const char* validate() const {
@@ -97,7 +102,14 @@ struct FovLinearization {
   bool valid = false;
 };
 
-/// The linearisation of cos α from `axis` at (p, q) for `target`.
+/// cos α of the angle between `axis` (optical or level) of `camera` on a body
+/// at (p, q) and the ray to `target`; 0 for degenerate input.
+template <class S>
+S fov_cosine(const Camera& camera, const Vec3<S>& p, const Vec4<S>& q, const Vec3<S>& target, FovAxis axis) {
+  return axis == FovAxis::level ? camera.level_axis_cosine(p, q, target) : camera.axis_cosine(p, q, target);
+}
+
+/// The linearisation of cos α from `axis` (optical or level) at (p, q) for `target`.
 inline FovLinearization linearize_fov(const Camera& camera, const Vec3<double>& p, const Vec4<double>& q,
                                       const Vec3<double>& target, FovAxis axis = FovAxis::optical) {
   FovLinearization out;
@@ -108,7 +120,7 @@ inline FovLinearization linearize_fov(const Camera& camera, const Vec3<double>& 
   for (int i = 0; i < 3; ++i) pd(i) = D::variable(p(i), i);
   for (int i = 0; i < 4; ++i) qd(i) = D::variable(q(i), 3 + i);
   const Vec3<D> t = target.cast<D>();
-  const D c = axis == FovAxis::optical ? camera.axis_cosine(pd, qd, t) : camera.level_axis_cosine(pd, qd, t);
+  const D c = fov_cosine(camera, pd, qd, t, axis);
   out.cosine = c.a;
   out.gradient = c.d;
   out.valid = std::isfinite(c.a) && c.d.allFinite();

@@ -2,9 +2,10 @@
 // Hard field-of-view rows (ocp/fov_constraints.hpp): for every selected agent
 // at every node k = 1..N, cos α_k ≥ cos θ linearised at the plan and condensed
 // into a QP row on Δu, softened by the rows' own slack s (cost ρs + ½ρs²;
-// soft_rows.hpp). Row (k, agent) is gᵀ Γ_pose(k, ·), g = ∇cos α with respect
-// to the agent's pose (p, q) at the plan and Γ_pose its pose rows of the
-// condensed sensitivities; α is measured from FovConstraintSettings::axis.
+// soft_rows.hpp). Row (k, agent, axis) is gᵀ Γ_pose(k, ·), g = ∇cos α with
+// respect to the agent's pose (p, q) at the plan and Γ_pose its pose rows of
+// the condensed sensitivities; α is measured from the optical axis, the level
+// axis, or each (FovConstraintSettings::axis: two rows per agent and node).
 
 #include <algorithm>
 #include <array>
@@ -29,13 +30,21 @@ class FovRows {
   /// The rows of the agents `settings` selects (none if it is disabled), from
   /// QP row `first` on, softened by QP variable `slack`.
   FovRows(const FovConstraintSettings& settings, int first, int slack)
-      : slot_(slots(settings)), axis_(settings.axis) {
-    per_node_ = static_cast<int>(std::count_if(slot_.begin(), slot_.end(), [](int s) { return s >= 0; }));
+      : slot_(slots(settings)) {
+    if (settings.axis == FovAxis::optical_and_level) {
+      axes_ = {FovAxis::optical, FovAxis::level};
+      num_axes_ = 2;
+    } else {
+      axes_ = {settings.axis, settings.axis};
+      num_axes_ = 1;
+    }
+    per_node_ =
+        num_axes_ * static_cast<int>(std::count_if(slot_.begin(), slot_.end(), [](int s) { return s >= 0; }));
     block_ = SoftRowBlock{first, N * per_node_, slack};
     lin_.assign(static_cast<std::size_t>(block_.count), FovLinearization{});
   }
 
-  /// Rows per node: the selected agents (0: constraints off).
+  /// Rows per node: the selected agents times the axes (0: constraints off).
   int per_node() const { return per_node_; }
   /// Rows in all (N nodes).
   int rows() const { return block_.count; }
@@ -48,13 +57,13 @@ class FovRows {
              Eigen::MatrixXd& A) {
     block_.clear(A);
     auto rows = block_.rows(A);
-    for_each_row([&](auto I, int k, int row) {
+    for_each_row([&](auto I, int k, int row, FovAxis axis) {
       using Ag = typename L::template Agent<decltype(I)::value>;
       constexpr int off = L::template u_offset<I>;
       FovLinearization& lin = lin_[static_cast<std::size_t>(row)];
       const auto xa = w.x[k].template segment<Ag::nx>(L::template x_offset<I>);
       lin = linearize_fov(team.cameras[I], Vec3<double>(xa.template segment<3>(Ag::ip)),
-                          Vec4<double>(xa.template segment<4>(Ag::iq)), Vec3<double>(target.col(k)), axis_);
+                          Vec4<double>(xa.template segment<4>(Ag::iq)), Vec3<double>(target.col(k)), axis);
       if (!lin.valid) return;
       const auto& a = std::get<I>(w.agents);
       for (int j = 0; j < k; ++j) {
@@ -78,7 +87,7 @@ class FovRows {
               const Eigen::VectorXd& lb, const Eigen::VectorXd& ub, Eigen::VectorXd& lbA,
               Eigen::VectorXd& ubA) const {
     const double planned = fc.planned_half_angle();
-    for_each_row([&](auto I, int k, int row) {
+    for_each_row([&](auto I, int k, int row, FovAxis axis) {
       using Ag = typename L::template Agent<decltype(I)::value>;
       const FovLinearization& lin = lin_[static_cast<std::size_t>(row)];
       double& bound = lbA(block_.first + row);
@@ -93,9 +102,7 @@ class FovRows {
       const Vec4<double> q0 = x0.template segment<4>(Ag::iq) + a.z[0].template segment<4>(Ag::iq);
       const Camera& camera = team.cameras[I];
       const Vec3<double> t0 = target.col(0);
-      const double c0 =
-          axis_ == FovAxis::optical ? camera.axis_cosine(p0, q0, t0) : camera.level_axis_cosine(p0, q0, t0);
-      const double measured = std::acos(std::clamp(c0, -1.0, 1.0));
+      const double measured = std::acos(std::clamp(fov_cosine(camera, p0, q0, t0, axis), -1.0, 1.0));
       const double at_plan = std::acos(std::clamp(lin.cosine, -1.0, 1.0));
       const double required =
           std::max({planned, measured - fc.recovery_rate * k * h, at_plan - fc.max_correction});
@@ -115,17 +122,21 @@ class FovRows {
     return s;
   }
 
-  /// Calls f(I, k, row) for every row: selected agent I at node k = 1..N.
+  /// Calls f(I, k, row, axis) for every row: selected agent I at node k = 1..N,
+  /// the angle from `axis` (optical or level).
   template <class F>
   void for_each_row(F&& f) const {
     for (int k = 1; k <= N; ++k)
       L::Team::for_each_agent([&](auto I) {
-        if (slot_[I] >= 0) f(I, k, (k - 1) * per_node_ + slot_[I]);
+        if (slot_[I] < 0) return;
+        for (int a = 0; a < num_axes_; ++a)
+          f(I, k, (k - 1) * per_node_ + num_axes_ * slot_[I] + a, axes_[static_cast<std::size_t>(a)]);
       });
   }
 
   std::array<int, K> slot_;
-  FovAxis axis_;
+  std::array<FovAxis, 2> axes_{};  // the axes of an agent's rows, optical first
+  int num_axes_ = 1;
   int per_node_ = 0;
   SoftRowBlock block_;
   std::vector<FovLinearization> lin_;  // per row, at the plan
