@@ -169,8 +169,8 @@ class TrackingNmpc {
   /// on, the slack s of the distance rows, then, with field-of-view constraints
   /// on, their slack. Rows of A: N·nu rotor-force rows (node-major), then
   /// N·(K(K-1)/2 + K·max_obstacles) distance rows (node-major: agent pairs, then
-  /// each agent's obstacles), each softened by s, then N·(selected agents)
-  /// field-of-view rows (node-major), each softened by theirs.
+  /// each agent's obstacles), each softened by s, then N·(selected agents)·(axes)
+  /// field-of-view rows (node-major, optical before level), softened by theirs.
   /// H is built and factorised as its lower triangle only; this returns it whole
   /// (a copy: for inspection, not for the control loop).
   Eigen::MatrixXd qp_hessian() const { return problem_.hessian().template selfadjointView<Eigen::Lower>(); }

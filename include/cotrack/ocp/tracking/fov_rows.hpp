@@ -114,7 +114,7 @@ class FovRows {
   }
 
  private:
-  /// Each agent's row within a node, -1 for an agent not selected.
+  /// Each agent's index among the selected agents, -1 for an agent not selected.
   static std::array<int, K> slots(const FovConstraintSettings& settings) {
     std::array<int, K> s{};
     int next = 0;
