@@ -36,6 +36,7 @@ template D10 Camera::planning_visibility<D10>(const Vec3<D10>&, const Vec4<D10>&
 template D10 Camera::visibility<D10>(const Vec3<D10>&, const Vec4<D10>&, const Vec3<D10>&) const;
 template Mat3<D10> Camera::covariance<D10>(const Vec3<D10>&, const Vec3<D10>&) const;
 template Mat3<D10> Camera::inverse_covariance<D10>(const Vec3<D10>&, const Vec3<D10>&) const;
+template Mat3<D10> Camera::covariance<D10>(const Vec3<D10>&, const Vec4<D10>&, const Vec3<D10>&) const;
 template Vec3<float> Camera::center<float>(const Vec3<float>&, const Vec4<float>&) const;
 
 namespace {
@@ -110,6 +111,62 @@ int main() {
     c.variance_growth = 1e9;
     const double ratio = c.covariance<double>(V3(1, 0, 1), V3::Zero()).trace() / R1.trace();
     CHECK_NEAR(ratio, 2.0, 1e-8);
+  }
+
+  // Image-angle terms (the marker camera's): the pose covariance's eigenvalues are
+  // s f_xy L (twice) and s f_z D along the ray, with L = (1 + c_l u_α^m)(1 + o_l u_φ^m)
+  // and D likewise, at thesis figure 6.10's set-ups c (level at x = 1 m, 1 m up:
+  // α = 45°, φ = 0) and d (tilted 45° onto the target: α = 0, φ = 45°); without
+  // terms it equals the distance-only covariance; the information is v_plan R⁻¹ with
+  // R⁻¹ from Eigen's inverse; a flat tag seen obliquely costs, whatever the ray.
+  {
+    Camera c;
+    c.variance_growth = 2;
+    c.offcentre_lateral = 3;
+    c.offcentre_depth = 20;
+    c.oblique_lateral = 500;
+    c.oblique_depth = 10;
+    CHECK(c.has_angle_terms());
+    CHECK(c.validate() == CameraStatus::ok);
+    const V3 target = V3::Zero(), p(1, 0, 1);
+    const double u45 = 1 - std::cos(std::numbers::pi / 4), s = c.variance_scale(2.0);
+    const V4 tilted = quat_exp<double>(V3(0, std::numbers::pi / 4, 0));  // axis towards -x, onto the target
+    struct Expected {
+      V4 q;
+      double lateral, depth;
+    };
+    for (const Expected& e : {Expected{quat_identity<double>(), (1 + 3 * u45 * u45), (1 + 20 * u45 * u45)},
+                              Expected{tilted, (1 + 500 * u45 * u45), (1 + 10 * u45 * u45)}}) {
+      const M3 R = c.covariance<double>(p, e.q, target);
+      CHECK((R - R.transpose()).norm() < 1e-18);
+      Eigen::SelfAdjointEigenSolver<M3> eig(R);
+      CHECK_NEAR(eig.eigenvalues()(0) / (s * c.f_xy), e.lateral, 1e-9);
+      CHECK_NEAR(eig.eigenvalues()(1) / (s * c.f_xy), e.lateral, 1e-9);
+      CHECK_NEAR(eig.eigenvalues()(2) / (s * c.f_z), e.depth, 1e-9);
+      const V3 r = (target - p).normalized();
+      CHECK_MATRIX_NEAR(R * r, r * (s * c.f_z * e.depth), 1e-15);
+      const M3 info = c.information<double>(p, e.q, target);
+      CHECK_MATRIX_NEAR(info * c.f_xy, R.inverse() * (c.planning_visibility<double>(p, e.q, target) * c.f_xy), 1e-9);
+    }
+    // Same places, so the ray against the tag normal is 45° in both: d's lateral
+    // variance (the smallest eigenvalue) is worse all the same.
+    auto lateral = [&](const V4& q) { return Eigen::SelfAdjointEigenSolver<M3>(c.covariance<double>(p, q, target)).eigenvalues()(0); };
+    CHECK(lateral(tilted) > 10 * lateral(quat_identity<double>()));
+    Camera plain = c;
+    plain.offcentre_lateral = plain.offcentre_depth = plain.oblique_lateral = plain.oblique_depth = 0;
+    CHECK(!plain.has_angle_terms());
+    CHECK_MATRIX_NEAR(plain.covariance<double>(p, tilted, target), plain.covariance<double>(p, target), 1e-15);
+    CHECK_NEAR(plain.fallback_variance(), plain.f_z, 0);
+    CHECK_MATRIX_NEAR(c.covariance<double>(p, tilted, p), M3::Identity() * c.fallback_variance(), 0);
+    Camera bad = c;
+    bad.oblique_depth = -1;
+    CHECK(bad.validate() == CameraStatus::invalid_angle_terms);
+    bad = c;
+    bad.angle_order = 0;
+    CHECK(bad.validate() == CameraStatus::invalid_angle_terms);
+    bad = c;
+    bad.marker_normal = V3(0, 0, 2);
+    CHECK(bad.validate() == CameraStatus::invalid_marker_normal);
   }
 
   // Visibility of a level, downward camera: ≈1 on the axis, ½ on the cone,
@@ -276,12 +333,23 @@ int main() {
   }
 
   // Exact derivatives: Dual information, visibility and covariance against central
-  // differences at random poses (scaled by f_xy so entries are O(1)).
-  {
+  // differences at random poses (scaled by f_xy so entries are O(1)), without and
+  // with the image-angle terms (order 2, and order 3 with a tilted tag).
+  for (int variant = 0; variant < 3; ++variant) {
     Camera c;
     c.variance_growth = 0.5;
     c.offset = V3(0.05, -0.02, -0.1);
     c.mounting = quat_to_rotation<double>(quat_exp<double>(V3(0.2, -0.1, 0.3))) * Camera::downward();
+    if (variant > 0) {
+      c.offcentre_lateral = 3;
+      c.offcentre_depth = 20;
+      c.oblique_lateral = 500;
+      c.oblique_depth = 10;
+    }
+    if (variant == 2) {
+      c.angle_order = 3;
+      c.marker_normal = V3(0.3, -0.2, 1).normalized();
+    }
     std::mt19937 rng(9);
     std::uniform_real_distribution<double> u(-1, 1);
     double worst_info = 0, worst_vis = 0, worst_cov = 0;
@@ -300,7 +368,7 @@ int main() {
       };
       auto cov = [&](const auto& zz) {
         using S = typename std::decay_t<decltype(zz)>::Scalar;
-        const Mat3<S> R = c.covariance<S>(zz.template head<3>(), zz.template tail<3>());
+        const Mat3<S> R = c.covariance<S>(zz.template head<3>(), zz.template segment<4>(3), zz.template tail<3>());
         return Vec<S, 9>(Eigen::Map<const Vec<S, 9>>(R.data()) * S(1 / c.f_xy));
       };
       Vec<D10, 10> zd;
@@ -342,7 +410,7 @@ int main() {
     CHECK(worst_info < 1e-6);
     CHECK(worst_vis < 1e-6);
     CHECK(worst_cov < 1e-6);
-    std::printf("camera derivatives: worst FD error info %.1e, visibility %.1e, covariance %.1e\n", worst_info,
+    std::printf("camera derivatives (variant %d): worst FD error info %.1e, visibility %.1e, covariance %.1e\n", variant, worst_info,
                 worst_vis, worst_cov);
   }
 

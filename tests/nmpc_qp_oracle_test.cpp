@@ -16,8 +16,9 @@
 // - the rotor-force rows are the γ rows of the same rollout, with bounds
 //   γ_min - γ̂_k and γ_max - γ̂_k around its zero-input prediction γ̂_k, and the
 //   simple bounds are rate_min - ū_k, rate_max - ū_k;
-// for two quadrotors observing a constant-position target, and a quadrotor with
-// a tilted hexarotor observing a constant-velocity one (the shared instances).
+// for two quadrotors observing a constant-position target (the second camera with
+// the marker camera's image-angle terms), and a quadrotor with a tilted hexarotor
+// observing a constant-velocity one (the shared instances).
 // The lost-target pull (NmpcSettings::lost_target_pull) is on, with a gate cone
 // narrow enough that both agents count as partly lost: its residual is
 // written here from LostTargetPull's rule, its gate from the level camera's
@@ -539,6 +540,11 @@ void two_quadrotors() {
   using Nmpc = TrackingNmpc<TeamT, ConstantPosition, 20>;
   TeamT team(presets::thesis_quadrotor(), presets::thesis_quadrotor());
   for (auto& c : team.cameras) c.variance_growth = 1.0;  // information depends on distance too
+  // The second camera with the marker camera's image-angle terms (model/camera.hpp).
+  team.cameras[1].offcentre_lateral = 2;
+  team.cameras[1].offcentre_depth = 20;
+  team.cameras[1].oblique_lateral = 2000;
+  team.cameras[1].oblique_depth = 11;
   Setup<TeamT> s = common_setup<TeamT>();
   s.references = {reference(Vec3<double>(0.8, 0.4, 2.0), Vec3<double>(0, 0, 0.3)),
                   reference(Vec3<double>(-0.5, -0.6, 1.7), Vec3<double>(0.05, -0.02, -0.2))};

@@ -4,7 +4,8 @@
 // evaluate_cost), its Hessian is the objective's where the residuals vanish
 // (second differences), the coupled RK4 block sensitivities are the derivatives of the
 // coupled map, repeated SQP iterations reach a KKT point, and the perception term
-// moves a quadrotor the way the thesis reports (section 6.2.1).
+// moves a quadrotor the way the thesis reports (section 6.2.1); the gradients and
+// sensitivities also with the cameras' image-angle terms (the marker camera).
 #include <cotrack/math/jacobian.hpp>
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/target.hpp>
@@ -86,9 +87,23 @@ void check_gradient(TeamT team, const typename TrackingNmpc<TeamT, ConstantPosit
   CHECK(worst < tolerance);
 }
 
-/// The coupled step's blocks are the Jacobian of the coupled RK4 map.
-void check_coupled_step_sensitivities() {
+/// `c` with the marker camera's image-angle terms on (model/camera.hpp): depth
+/// worse off the image centre, both variances worse for an oblique tag.
+Camera with_angle_terms(Camera c) {
+  c.f_z = 1000 * c.f_xy;
+  c.offcentre_lateral = 2;
+  c.offcentre_depth = 20;
+  c.oblique_lateral = 2000;
+  c.oblique_depth = 11;
+  return c;
+}
+
+/// The coupled step's blocks are the Jacobian of the coupled RK4 map (with the
+/// cameras' image-angle terms if `angle_terms`).
+void check_coupled_step_sensitivities(bool angle_terms) {
   Duo team(presets::thesis_quadrotor(), presets::thesis_quadrotor());
+  if (angle_terms)
+    for (Camera& c : team.cameras) c = with_angle_terms(c);
   KalmanBucy<ConstantVelocity> kb{ConstantVelocity{}};
   Vec<double, Duo::nx> x = team.hover_state({Vec3<double>(0.8, 0, 2), Vec3<double>(-0.7, 0.2, 1.8)});
   x.segment<4>(3) = quat_exp<double>(Vec3<double>(0.1, -0.05, 0.2));
@@ -227,8 +242,9 @@ void check_kkt(TeamT team, const typename TrackingNmpc<TeamT, ConstantPosition, 
 }
 
 /// Section 6.2.1: perception on, static target, height reference 2 m, horizontal
-/// references free: the predicted trajectory heads for the point above the target.
-void check_perception_pulls_towards_target() {
+/// references free: the predicted trajectory heads for the point above the target,
+/// pulled by the distance law, or (`off_centre_pull`) by the off-centre depth term.
+void check_perception_pulls_towards_target(bool off_centre_pull) {
   NmpcSettings settings;
   settings.perception_weight = 100;
   settings.sqp_iterations = 5;
@@ -237,6 +253,11 @@ void check_perception_pulls_towards_target() {
   // above the target comes from the variances growing with distance.
   Solo solo(presets::thesis_quadrotor());
   solo.cameras[0].variance_growth = 1.0;
+  if (off_centre_pull) {  // the same pull from the depth variance growing off the image centre alone
+    solo.cameras[0].variance_growth = 0;
+    solo.cameras[0].f_z = 1000 * solo.cameras[0].f_xy;
+    solo.cameras[0].offcentre_depth = 20;
+  }
   TrackingNmpc<Solo, ConstantPosition, 20> nmpc(solo, ConstantPosition{}, settings);
   nmpc.set_weights(0, free_horizontal());
   AgentReference ref;
@@ -249,7 +270,8 @@ void check_perception_pulls_towards_target() {
   const Vec3<double> start = x0.head<3>();
   const Vec3<double> end = nmpc.planned_states()[20].head<3>();
   const double before = start.head<2>().norm(), after = end.head<2>().norm();
-  std::printf("perception: horizontal distance to target %.3f m -> %.3f m over the horizon\n", before, after);
+  std::printf("perception (%s): horizontal distance to target %.3f m -> %.3f m over the horizon\n",
+              off_centre_pull ? "off-centre depth term" : "distance law", before, after);
   CHECK(after < before - 0.01);
   // Perception off: the same quadrotor holds its position.
   nmpc.set_perception(PerceptionObjective::None, 0);
@@ -261,7 +283,8 @@ void check_perception_pulls_towards_target() {
 }  // namespace
 
 int main() {
-  check_coupled_step_sensitivities();
+  check_coupled_step_sensitivities(false);
+  check_coupled_step_sensitivities(true);
 
   const Quad quad = presets::thesis_quadrotor();
   Vec<double, 17> x1 = quad.hover_state(Vec3<double>(0.9, -0.4, 1.8));
@@ -277,10 +300,18 @@ int main() {
   Vec<double, 34> x2 = duo.hover_state({Vec3<double>(0.9, -0.4, 1.8), Vec3<double>(-0.6, 0.7, 2.1)});
   x2.segment<3>(17 + 7) = Vec3<double>(-0.1, 0.2, 0.0);
   check_gradient<Duo, 20>(duo, x2, PerceptionObjective::TraceP, 2e-4);
+  // The marker camera's image-angle terms: the same exact gradients.
+  Solo solo_marker(quad);
+  solo_marker.cameras[0] = with_angle_terms(solo_marker.cameras[0]);
+  check_gradient<Solo, 20>(solo_marker, x1, PerceptionObjective::TraceP, 2e-4);
+  Duo duo_marker = duo;
+  for (Camera& c : duo_marker.cameras) c = with_angle_terms(c);
+  check_gradient<Duo, 20>(duo_marker, x2, PerceptionObjective::TraceP, 2e-4);
 
   check_hessian_at_hover();
   check_kkt<Solo>(Solo(quad), x1);
   check_kkt<Duo>(duo, x2);
-  check_perception_pulls_towards_target();
+  check_perception_pulls_towards_target(false);
+  check_perception_pulls_towards_target(true);
   return cotrack_test::report("tracking_nmpc");
 }

@@ -15,6 +15,17 @@
 // so s(d_ref) = 1, k = 0 keeps the variances constant (the thesis), and a large
 // k approaches the pinhole law variance ∝ d². No square root is needed: r rᵀ = Δ Δᵀ / d².
 //
+// Image-angle terms (the marker camera's, model/marker_camera.hpp and
+// docs/marker_camera.md; all zero by default, which leaves the law above): with
+// a the optical axis, n the planar tag's unit normal (world, up by default),
+//   cos α = a·r / ‖a‖ (off-centre),  cos φ = -a·n / ‖a‖ (image plane against tag plane),
+//   u_α = 1 - cos α, u_φ = 1 - cos φ ∈ [0, 2],
+//   f_xy → f_xy (1 + c_l u_α^m)(1 + o_l u_φ^m),   f_z → f_z (1 + c_d u_α^m)(1 + o_d u_φ^m),
+// every factor ≥ 1 and polynomial in the cosines, so R⁻¹ stays smooth for every
+// ray and attitude. MarkerCamera's tag detectability (ray against normal) is
+// not part of this model: for downward cameras over a tag on the ground it is
+// 1 wherever the field of view is not already 0.
+//
 // Visibility of the target, θ the angle between the optical axis a (world) and Δ:
 //   v = σ(κ (cos θ - cos θ_h)),   σ(t) = 1 / (1 + e^{-t}) = ½ (1 + tanh(t / 2))
 // with θ_h = fov_half_angle and κ = fov_sharpness [per unit of cos θ]: v = ½ on
@@ -42,6 +53,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <initializer_list>
 #include <numbers>
 
 #include "cotrack/math/dual.hpp"
@@ -79,7 +91,9 @@ enum class CameraStatus {
   invalid_offset,
   invalid_fov,
   invalid_min_distance,
-  invalid_out_of_view_tail
+  invalid_out_of_view_tail,
+  invalid_angle_terms,
+  invalid_marker_normal
 };
 
 /// Human-readable name of a CameraStatus.
@@ -94,6 +108,9 @@ inline const char* to_string(CameraStatus s) {
     case CameraStatus::invalid_fov: return "need 0 < fov_half_angle < pi and fov_sharpness > 0, finite";
     case CameraStatus::invalid_min_distance: return "min_distance must be finite and > 0";
     case CameraStatus::invalid_out_of_view_tail: return "out_of_view_tail must be in [0, 1)";
+    case CameraStatus::invalid_angle_terms:
+      return "offcentre_/oblique_ lateral and depth must be finite and >= 0, angle_order in 1..8";
+    case CameraStatus::invalid_marker_normal: return "marker_normal must be a finite unit vector";
   }
   return "unknown";
 }
@@ -143,6 +160,23 @@ struct Camera {
   /// ε ∈ [0, 1): weight of the planning visibility's out-of-view tail (file
   /// comment); 0 gives v_plan = v.
   double out_of_view_tail = 0.05;
+  /// c_l ≥ 0: lateral variance factor 1 + c_l u_α^m off the image centre (file comment).
+  double offcentre_lateral = 0;
+  /// c_d ≥ 0: depth variance factor 1 + c_d u_α^m off the image centre.
+  double offcentre_depth = 0;
+  /// o_l ≥ 0: lateral variance factor 1 + o_l u_φ^m for an oblique tag.
+  double oblique_lateral = 0;
+  /// o_d ≥ 0: depth variance factor 1 + o_d u_φ^m for an oblique tag.
+  double oblique_depth = 0;
+  /// m ∈ 1..8: power of u_α and u_φ in the angle factors.
+  int angle_order = 2;
+  /// n: unit normal of the planar tag in the world frame (up: a tag on the ground).
+  Vec3<double> marker_normal = Vec3<double>::UnitZ();
+
+  /// Whether any image-angle term is on (else R depends on the distance only).
+  bool has_angle_terms() const {
+    return offcentre_lateral != 0 || offcentre_depth != 0 || oblique_lateral != 0 || oblique_depth != 0;
+  }
 
   /// Checks the settings once, at setup.
   CameraStatus validate() const {
@@ -160,6 +194,11 @@ struct Camera {
     if (!isfinite(min_distance) || !(min_distance > 0)) return CameraStatus::invalid_min_distance;
     if (!isfinite(out_of_view_tail) || !(out_of_view_tail >= 0) || !(out_of_view_tail < 1))
       return CameraStatus::invalid_out_of_view_tail;
+    for (double c : {offcentre_lateral, offcentre_depth, oblique_lateral, oblique_depth})
+      if (!isfinite(c) || !(c >= 0)) return CameraStatus::invalid_angle_terms;
+    if (angle_order < 1 || angle_order > 8) return CameraStatus::invalid_angle_terms;
+    if (!marker_normal.allFinite() || !(std::abs(marker_normal.norm() - 1) < 1e-9))
+      return CameraStatus::invalid_marker_normal;
     return CameraStatus::ok;
   }
 
@@ -183,9 +222,10 @@ struct Camera {
     return (distance2 * (k / (reference_distance * reference_distance)) + 1.0) * (1 / (1 + k));
   }
 
-  /// R = s(d) (f_xy I + (f_z - f_xy) r rᵀ) [m²] for the ray camera_center → target.
-  /// Without a ray (d < min_distance or non-finite input) returns f_z I, the
-  /// largest reference variance, so it stays finite and conservative.
+  /// R = s(d) (f_xy I + (f_z - f_xy) r rᵀ) [m²] for the ray camera_center → target:
+  /// the distance law only, without the image-angle terms (use the pose overload
+  /// for a camera that has them). Without a ray (d < min_distance or non-finite
+  /// input) returns f_z I, the largest reference variance, so it stays finite and conservative.
   template <class S>
   Mat3<S> covariance(const Vec3<S>& camera_center, const Vec3<S>& target) const {
     const Vec3<S> delta = target - camera_center;
@@ -197,14 +237,41 @@ struct Camera {
     return R * s;
   }
 
-  /// R⁻¹ = (I / f_xy + (1/f_z - 1/f_xy) r rᵀ) / s(d) [1/m²] in closed form;
-  /// I / f_z without a ray (the inverse of covariance() there).
+  /// R⁻¹ = (I / f_xy + (1/f_z - 1/f_xy) r rᵀ) / s(d) [1/m²] in closed form, the
+  /// distance law only as covariance(camera_center, target); I / f_z without a ray.
   template <class S>
   Mat3<S> inverse_covariance(const Vec3<S>& camera_center, const Vec3<S>& target) const {
     const Vec3<S> delta = target - camera_center;
     const S d2 = delta.squaredNorm();
     if (!ray_ok(delta, d2)) return Mat3<S>::Identity() * S(1 / f_z);
     return scaled_inverse(delta, d2, S(1) / variance_scale(d2));
+  }
+
+  /// R [m²] of an image taken by this camera on a body at (p, q) (world frame,
+  /// body to world) of `target`, with the image-angle terms (file comment):
+  /// s(d) (f_xy L I + (f_z D - f_xy L) r rᵀ), L and D the lateral and depth
+  /// factors. Degenerate geometry: the largest variance the factors allow at
+  /// d_ref (u = 2) times I, finite and conservative.
+  template <class S>
+  Mat3<S> covariance(const Vec3<S>& p, const Vec4<S>& q, const Vec3<S>& target) const {
+    const Vec3<S> delta = target - center(p, q);
+    const S d2 = delta.squaredNorm();
+    if (classify(p, q, target, delta, d2) != CameraGeometry::ok) return Mat3<S>::Identity() * S(fallback_variance());
+    const AngleFactors<S> g = angle_factors(q, delta, d2);
+    const S s = variance_scale(d2);
+    const S lateral = s * f_xy * g.lateral, depth = s * f_z * g.depth;
+    Mat3<S> R = (delta * delta.transpose()) * ((depth - lateral) / d2);
+    R.diagonal().array() += lateral;
+    return R;
+  }
+
+  /// Largest variance [m²] the angle factors allow at d_ref (u_α = u_φ = 2):
+  /// f_z without angle terms, what the pose covariance() reports without a ray.
+  double fallback_variance() const {
+    const double w = std::pow(2.0, angle_order);
+    const double lateral = f_xy * (1 + offcentre_lateral * w) * (1 + oblique_lateral * w);
+    const double depth = f_z * (1 + offcentre_depth * w) * (1 + oblique_depth * w);
+    return lateral > depth ? lateral : depth;
   }
 
   /// Smooth visibility v ∈ [0, 1] of the target from a camera on a body at (p, q)
@@ -253,7 +320,9 @@ struct Camera {
     if (g != CameraGeometry::ok) return Mat3<S>::Zero();
     S weight = planning_visibility_of_ray(q, delta, d2);
     if (variance_growth != 0) weight = weight / variance_scale(d2);
-    return scaled_inverse(delta, d2, weight);
+    if (!has_angle_terms()) return scaled_inverse(delta, d2, weight);  // a setting: no discontinuity
+    const AngleFactors<S> factors = angle_factors(q, delta, d2);
+    return scaled_inverse(delta, d2, weight, factors.lateral, factors.depth);
   }
 
   /// information() and its Jacobian with respect to (p, q, target) in closed form.
@@ -290,11 +359,14 @@ struct Camera {
 
     // Scalars: cos θ = a·Δ / √(|a|² d²); σ = ½ (1 + tanh τ), τ = ½ κ (cos θ - cos θ_h);
     // cos β = a_l·Δ / d (|a_l| = 1, β the level-axis angle); v = σ + ε (1 - σ)(1 + cos β)/2;
-    // weight w = v / s(d²); Λ = along Δ Δᵀ + across I with along = w b / d², across = w / f_xy,
-    // b = 1/f_z - 1/f_xy (`beta`).
+    // weight w = v / s(d²); angle factors L(cos θ, cos φ), D(cos θ, cos φ) (file comment,
+    // α = θ), cos φ = -a·n / |a|; Λ = along Δ Δᵀ + across I with along = w b / d²,
+    // across = w / (f_xy L), b = 1/(f_z D) - 1/(f_xy L) (`beta`).
     const Vec3<double> a = optical_axis(q);
     const double n2 = a.squaredNorm(), ad = a.dot(delta);
     const double root = std::sqrt(n2 * d2), c = ad / root;
+    const double cphi = -a.dot(marker_normal) / std::sqrt(n2);
+    const AngleFactorDerivatives g = angle_factor_derivatives(c, cphi);
     const double th = std::tanh(0.5 * fov_sharpness * (c - std::cos(fov_half_angle)));
     const double sigma = 0.5 * (1 + th), dsigma_dc = 0.25 * fov_sharpness * (1 - th * th);
     const double d = std::sqrt(d2), cb = al.dot(delta) / d;
@@ -303,8 +375,9 @@ struct Camera {
     const double dv_dc = dsigma_dc * (1 - tail), dv_dcb = 0.5 * out_of_view_tail * (1 - sigma);
     const double s = variance_scale(d2);
     const double ds_dd2 = variance_growth / (reference_distance * reference_distance) / (1 + variance_growth);
-    const double w = v / s, beta = 1 / f_z - 1 / f_xy;
-    const double along = w * beta / d2, across = w / f_xy;
+    const double w = v / s, lateral = f_xy * g.lateral, depth = f_z * g.depth;
+    const double beta = 1 / depth - 1 / lateral;
+    const double along = w * beta / d2, across = w / lateral;
 
     const Mat3<double> DDt = delta * delta.transpose();
     out.value = along * DDt;
@@ -318,10 +391,15 @@ struct Camera {
       const double dc = dad / root - 0.5 * c * (dn2 / n2 + dd2 / d2);
       const double dcb = (al.dot(dD) + delta.dot(dLevelAxis.col(k))) / d - 0.5 * cb * dd2 / d2;
       const double dw = (dv_dc * dc + dv_dcb * dcb - w * ds_dd2 * dd2) / s;
-      const double dalong = beta * (dw - w * dd2 / d2) / d2;
+      const double dcphi = -marker_normal.dot(dA) / std::sqrt(n2) - 0.5 * cphi * dn2 / n2;
+      const double dL = g.lateral_dc * dc + g.lateral_dcphi * dcphi;
+      const double dDepth = g.depth_dc * dc + g.depth_dcphi * dcphi;
+      const double dbeta = -dDepth / (depth * g.depth) + dL / (lateral * g.lateral);
+      const double dalong = (beta * (dw - w * dd2 / d2) + w * dbeta) / d2;
+      const double dacross = (dw - w * dL / g.lateral) / lateral;
       const Mat3<double> sym = dD * delta.transpose();
       out.d[static_cast<std::size_t>(k)] = dalong * DDt + along * (sym + sym.transpose());
-      out.d[static_cast<std::size_t>(k)].diagonal().array() += dw / f_xy;
+      out.d[static_cast<std::size_t>(k)].diagonal().array() += dacross;
     }
     return out;
   }
@@ -425,12 +503,78 @@ struct Camera {
     return D;
   }
 
+  // Lateral and depth factors L, D ≥ 1 of the file comment (1 without angle terms).
+  template <class S>
+  struct AngleFactors {
+    S lateral, depth;
+  };
+
+  // L, D and their derivatives with respect to cos α and cos φ.
+  struct AngleFactorDerivatives {
+    double lateral = 1, depth = 1;
+    double lateral_dc = 0, lateral_dcphi = 0, depth_dc = 0, depth_dcphi = 0;
+  };
+
+  // u^m and d(u^m)/du = m u^(m-1) for the angle order m.
+  template <class S>
+  S angle_power(const S& u) const {
+    S r = u;
+    for (int i = 1; i < angle_order; ++i) r = r * u;
+    return r;
+  }
+  double angle_power_slope(double u) const { return angle_order == 1 ? 1.0 : angle_order * std::pow(u, angle_order - 1); }
+
+  template <class S>
+  AngleFactors<S> angle_factors(const Vec4<S>& q, const Vec3<S>& delta, const S& d2) const {
+    if (!has_angle_terms()) return {S(1), S(1)};
+    using std::sqrt;
+    const Vec3<S> a = optical_axis(q);
+    const S inv_a = S(1) / sqrt(a.squaredNorm());
+    const S ua = angle_power(S(1.0 - a.dot(delta) * inv_a / sqrt(d2)));
+    const Vec3<double>& n = marker_normal;
+    const S uo = angle_power(S((a(0) * n(0) + a(1) * n(1) + a(2) * n(2)) * inv_a + 1.0));
+    return {(ua * offcentre_lateral + 1.0) * (uo * oblique_lateral + 1.0),
+            (ua * offcentre_depth + 1.0) * (uo * oblique_depth + 1.0)};
+  }
+
+  AngleFactorDerivatives angle_factor_derivatives(double cos_offcentre, double cos_oblique) const {
+    AngleFactorDerivatives g;
+    if (!has_angle_terms()) return g;
+    const double ua = 1 - cos_offcentre, uo = 1 - cos_oblique;
+    const double pa = angle_power(ua), po = angle_power(uo);
+    const double sa = angle_power_slope(ua), so = angle_power_slope(uo);  // d(u^m)/du; du/dcos = -1
+    const double al = 1 + offcentre_lateral * pa, ol = 1 + oblique_lateral * po;
+    const double ad = 1 + offcentre_depth * pa, od = 1 + oblique_depth * po;
+    g.lateral = al * ol;
+    g.depth = ad * od;
+    g.lateral_dc = -offcentre_lateral * sa * ol;
+    g.lateral_dcphi = -oblique_lateral * so * al;
+    g.depth_dc = -offcentre_depth * sa * od;
+    g.depth_dcphi = -oblique_depth * so * ad;
+    return g;
+  }
+
   // weight · (I / f_xy + (1/f_z - 1/f_xy) Δ Δᵀ / d²), symmetric, built from its
   // six distinct entries with the scalar factors folded first (fewer Dual products).
   template <class S>
   Mat3<S> scaled_inverse(const Vec3<S>& delta, const S& d2, const S& weight) const {
     const S along = weight * (1 / f_z - 1 / f_xy) / d2;
     const S across = weight * (1 / f_xy);
+    return symmetric_ray_matrix(delta, along, across);
+  }
+
+  // scaled_inverse with f_xy L and f_z D in place of f_xy and f_z.
+  template <class S>
+  Mat3<S> scaled_inverse(const Vec3<S>& delta, const S& d2, const S& weight, const S& lateral_factor,
+                         const S& depth_factor) const {
+    const S across = weight / (lateral_factor * f_xy);
+    const S along = (weight / (depth_factor * f_z) - across) / d2;
+    return symmetric_ray_matrix(delta, along, across);
+  }
+
+  // along Δ Δᵀ + across I from its six distinct entries.
+  template <class S>
+  static Mat3<S> symmetric_ray_matrix(const Vec3<S>& delta, const S& along, const S& across) {
     const Vec3<S> t(along * delta(0), along * delta(1), along * delta(2));
     Mat3<S> M;
     M(0, 0) = t(0) * delta(0) + across;

@@ -1,6 +1,6 @@
 #pragma once
 // Simulated camera of one agent: a target position measurement
-//   z ~ N(target, R),  R = camera.covariance(camera centre, target)
+//   z ~ N(target, R),  R = camera.covariance(p, q, target)
 // drawn at the agent's current pose, only while the target is inside the
 // field-of-view cone (Camera::in_view, a hard check, unlike the NMPC's smooth
 // visibility), with an optional dropout probability and a fixed latency.
@@ -68,7 +68,7 @@ class CameraSimulator {
     m.agent = agent_;
     m.taken = t;
     m.delivered = t + imperfections_.latency;
-    m.R = camera_.covariance(camera_.center(p, q), target);
+    m.R = camera_.covariance(p, q, target);
     m.z = target + random_.normal3(m.R);
     if (!dropped) queue_.push_back(m);
     return true;
