@@ -118,7 +118,8 @@ int main() {
   // and D likewise, at thesis figure 6.10's set-ups c (level at x = 1 m, 1 m up:
   // α = 45°, φ = 0) and d (tilted 45° onto the target: α = 0, φ = 45°); without
   // terms it equals the distance-only covariance; the information is v_plan R⁻¹ with
-  // R⁻¹ from Eigen's inverse; a flat tag seen obliquely costs, whatever the ray.
+  // R⁻¹ from Eigen's inverse and R the levelled body's; a flat tag seen obliquely
+  // costs, whatever the ray.
   {
     Camera c;
     c.variance_growth = 2;
@@ -145,8 +146,12 @@ int main() {
       CHECK_NEAR(eig.eigenvalues()(2) / (s * c.f_z), e.depth, 1e-9);
       const V3 r = (target - p).normalized();
       CHECK_MATRIX_NEAR(R * r, r * (s * c.f_z * e.depth), 1e-15);
+      // The planning information takes the angles of the levelled body (for a tilt
+      // about y: the level body), so it does not reward tilting the camera.
+      const M3 R_level = c.covariance<double>(p, quat_identity<double>(), target);
       const M3 info = c.information<double>(p, e.q, target);
-      CHECK_MATRIX_NEAR(info * c.f_xy, R.inverse() * (c.planning_visibility<double>(p, e.q, target) * c.f_xy), 1e-9);
+      CHECK_MATRIX_NEAR(info * c.f_xy, R_level.inverse() * (c.planning_visibility<double>(p, e.q, target) * c.f_xy),
+                        1e-9);
     }
     // Same places, so the ray against the tag normal is 45° in both: d's lateral
     // variance (the smallest eigenvalue) is worse all the same.

@@ -22,9 +22,16 @@
 //   u_α = 1 - cos α, u_φ = 1 - cos φ ∈ [0, 2],
 //   f_xy → f_xy (1 + c_l u_α^m)(1 + o_l u_φ^m),   f_z → f_z (1 + c_d u_α^m)(1 + o_d u_φ^m),
 // every factor ≥ 1 and polynomial in the cosines, so R⁻¹ stays smooth for every
-// ray and attitude. MarkerCamera's tag detectability (ray against normal) is
-// not part of this model: for downward cameras over a tag on the ground it is
-// 1 wherever the field of view is not already 0.
+// ray and attitude. covariance(p, q, target) (the simulator's measurement) takes
+// α and φ from the optical axis a; information() (what the NMPC plans with)
+// takes them from the level axis a_l below, the body levelled with its heading
+// kept. The planner credits the image geometry of where the body is, not of how
+// it tilts: a multirotor tilts to accelerate, and crediting the tilt made the
+// NMPC tilt the camera towards the target, which accelerates the body away from
+// it (docs/marker_camera.md, "Planning with the angle terms"). MarkerCamera's
+// tag detectability (ray against normal) is not part of this model: for
+// downward cameras over a tag on the ground it is 1 wherever the field of view
+// is not already 0.
 //
 // Visibility of the target, θ the angle between the optical axis a (world) and Δ:
 //   v = σ(κ (cos θ - cos θ_h)),   σ(t) = 1 / (1 + e^{-t}) = ½ (1 + tanh(t / 2))
@@ -257,7 +264,7 @@ struct Camera {
     const Vec3<S> delta = target - center(p, q);
     const S d2 = delta.squaredNorm();
     if (classify(p, q, target, delta, d2) != CameraGeometry::ok) return Mat3<S>::Identity() * S(fallback_variance());
-    const AngleFactors<S> g = angle_factors(q, delta, d2);
+    const AngleFactors<S> g = angle_factors(q, delta, d2, false);
     const S s = variance_scale(d2);
     const S lateral = s * f_xy * g.lateral, depth = s * f_z * g.depth;
     Mat3<S> R = (delta * delta.transpose()) * ((depth - lateral) / d2);
@@ -307,7 +314,8 @@ struct Camera {
     return (std::tanh(t) + 1.0) * 0.5;
   }
 
-  /// Information v_plan R⁻¹ [1/m²] that this camera is planned to contribute about the target.
+  /// Information v_plan R⁻¹ [1/m²] that this camera is planned to contribute about the target,
+  /// R with the image angles of the levelled body (file comment).
   /// Exactly zero (never NaN) for degenerate geometry; `status`, if given,
   /// receives the classification. Smooth otherwise, so Dual derivatives are exact.
   template <class S>
@@ -321,7 +329,7 @@ struct Camera {
     S weight = planning_visibility_of_ray(q, delta, d2);
     if (variance_growth != 0) weight = weight / variance_scale(d2);
     if (!has_angle_terms()) return scaled_inverse(delta, d2, weight);  // a setting: no discontinuity
-    const AngleFactors<S> factors = angle_factors(q, delta, d2);
+    const AngleFactors<S> factors = angle_factors(q, delta, d2, true);
     return scaled_inverse(delta, d2, weight, factors.lateral, factors.depth);
   }
 
@@ -349,7 +357,7 @@ struct Camera {
     const Vec3<double> al = rotate_constant(ql, m);
     Mat<double, 3, 10> dLevelAxis = Mat<double, 3, 10>::Zero();
     const double n = std::hypot(q(0), q(3));
-    if (out_of_view_tail != 0 && n * n > 1e-12 * q.squaredNorm()) {  // else q_l is the constant identity
+    if ((out_of_view_tail != 0 || has_angle_terms()) && n * n > 1e-12 * q.squaredNorm()) {  // else q_l is constant
       const Mat<double, 3, 4> R_ql = rotation_jacobian(ql, m);
       // ∂q̂/∂y = (I - q̂ q̂ᵀ) / n on y = (w, z), q̂ = (q_l,w, q_l,z).
       const double hw = ql(0), hz = ql(3);
@@ -359,17 +367,17 @@ struct Camera {
 
     // Scalars: cos θ = a·Δ / √(|a|² d²); σ = ½ (1 + tanh τ), τ = ½ κ (cos θ - cos θ_h);
     // cos β = a_l·Δ / d (|a_l| = 1, β the level-axis angle); v = σ + ε (1 - σ)(1 + cos β)/2;
-    // weight w = v / s(d²); angle factors L(cos θ, cos φ), D(cos θ, cos φ) (file comment,
-    // α = θ), cos φ = -a·n / |a|; Λ = along Δ Δᵀ + across I with along = w b / d²,
+    // weight w = v / s(d²); angle factors L(cos β, cos φ_l), D(cos β, cos φ_l) of the
+    // levelled body (file comment), cos φ_l = -a_l·n; Λ = along Δ Δᵀ + across I with along = w b / d²,
     // across = w / (f_xy L), b = 1/(f_z D) - 1/(f_xy L) (`beta`).
     const Vec3<double> a = optical_axis(q);
     const double n2 = a.squaredNorm(), ad = a.dot(delta);
     const double root = std::sqrt(n2 * d2), c = ad / root;
-    const double cphi = -a.dot(marker_normal) / std::sqrt(n2);
-    const AngleFactorDerivatives g = angle_factor_derivatives(c, cphi);
+    const double d = std::sqrt(d2), cb = al.dot(delta) / d;
+    const double cphi = -al.dot(marker_normal);  // the levelled body's obliqueness (|a_l| = 1)
+    const AngleFactorDerivatives g = angle_factor_derivatives(cb, cphi);
     const double th = std::tanh(0.5 * fov_sharpness * (c - std::cos(fov_half_angle)));
     const double sigma = 0.5 * (1 + th), dsigma_dc = 0.25 * fov_sharpness * (1 - th * th);
-    const double d = std::sqrt(d2), cb = al.dot(delta) / d;
     const double tail = 0.5 * out_of_view_tail * (1 + cb);
     const double v = sigma + (1 - sigma) * tail;
     const double dv_dc = dsigma_dc * (1 - tail), dv_dcb = 0.5 * out_of_view_tail * (1 - sigma);
@@ -391,9 +399,9 @@ struct Camera {
       const double dc = dad / root - 0.5 * c * (dn2 / n2 + dd2 / d2);
       const double dcb = (al.dot(dD) + delta.dot(dLevelAxis.col(k))) / d - 0.5 * cb * dd2 / d2;
       const double dw = (dv_dc * dc + dv_dcb * dcb - w * ds_dd2 * dd2) / s;
-      const double dcphi = -marker_normal.dot(dA) / std::sqrt(n2) - 0.5 * cphi * dn2 / n2;
-      const double dL = g.lateral_dc * dc + g.lateral_dcphi * dcphi;
-      const double dDepth = g.depth_dc * dc + g.depth_dcphi * dcphi;
+      const double dcphi = -marker_normal.dot(dLevelAxis.col(k));
+      const double dL = g.lateral_dc * dcb + g.lateral_dcphi * dcphi;
+      const double dDepth = g.depth_dc * dcb + g.depth_dcphi * dcphi;
       const double dbeta = -dDepth / (depth * g.depth) + dL / (lateral * g.lateral);
       const double dalong = (beta * (dw - w * dd2 / d2) + w * dbeta) / d2;
       const double dacross = (dw - w * dL / g.lateral) / lateral;
@@ -524,11 +532,13 @@ struct Camera {
   }
   double angle_power_slope(double u) const { return angle_order == 1 ? 1.0 : angle_order * std::pow(u, angle_order - 1); }
 
+  // The factors for the optical axis of a body at attitude q, or (`levelled`) of
+  // the body turned level with its heading kept (the planning model's, file comment).
   template <class S>
-  AngleFactors<S> angle_factors(const Vec4<S>& q, const Vec3<S>& delta, const S& d2) const {
+  AngleFactors<S> angle_factors(const Vec4<S>& q, const Vec3<S>& delta, const S& d2, bool levelled) const {
     if (!has_angle_terms()) return {S(1), S(1)};
     using std::sqrt;
-    const Vec3<S> a = optical_axis(q);
+    const Vec3<S> a = levelled ? rotate_constant(level_quaternion(q), Vec3<double>(mounting.col(2))) : optical_axis(q);
     const S inv_a = S(1) / sqrt(a.squaredNorm());
     const S ua = angle_power(S(1.0 - a.dot(delta) * inv_a / sqrt(d2)));
     const Vec3<double>& n = marker_normal;
