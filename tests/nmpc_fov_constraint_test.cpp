@@ -218,7 +218,7 @@ struct DashFlight {
   double largest_tilt_deg = 0;   ///< largest tilt of the body from level
 };
 
-// The target moves along (2, 1, 0)/√5 at 1.2 (1, 0.5, 0) m/s, 1.34 m/s.
+// From 3 s to 6 s the target moves at (1.2, 0.6, 0) m/s (1.34 m/s), then stops.
 constexpr double kDashAt = 3.0, kDashSpeed = 1.2, kDashFor = 3.0;  // [s], [m/s], [s]
 
 DashFlight fly_dash(const FovConstraintSettings& fov) {
