@@ -38,8 +38,8 @@ struct NmpcSettings {
   /// obstacles, fixed on or off at construction. Off by default.
   DistanceConstraintSettings distance_constraints{};
   /// Hard field-of-view constraints (ocp/fov_constraints.hpp): the predicted
-  /// target within a cone about each selected agent's optical axis, fixed on or
-  /// off at construction. Off by default.
+  /// target within a cone about each selected agent's optical axis and its level
+  /// axis (FovConstraintSettings::axis), fixed on or off at construction. Off by default.
   FovConstraintSettings fov_constraints{};
   int max_obstacles = 0;           ///< capacity for set_obstacles (fixed at construction)
   /// A measured quaternion with |‖q‖ - 1| above this is rejected; below it is normalised.
