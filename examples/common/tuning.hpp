@@ -122,14 +122,23 @@ inline constexpr double kLostTargetPullWeight = 3.0;
 /// δ [m] of the examples' lost-target pull (see file comment).
 inline constexpr double kLostTargetPullScale = 1.0;
 
+/// θ [deg] of the examples' hard field-of-view rows (see file comment).
+inline constexpr double kFovRowsHalfAngleDeg = 45;
+/// Back-off [deg] of the examples' hard field-of-view rows (see file comment).
+inline constexpr double kFovRowsBackOffDeg = 1;
+
 /// NMPC settings of the examples: thesis horizon (T = 1 s, N = 20, period 50 ms),
-/// RTI, trace-of-P perception with perception_weight(agents), the lost-target pull.
+/// RTI, trace-of-P perception with perception_weight(agents), the lost-target
+/// pull, and hard field-of-view rows on both axes.
 inline cotrack::NmpcSettings nmpc_settings(int agents) {
   cotrack::NmpcSettings s;
   s.perception = cotrack::PerceptionObjective::TraceP;
   s.perception_weight = perception_weight(agents);
   s.lost_target_pull.weight = kLostTargetPullWeight;
   s.lost_target_pull.scale = kLostTargetPullScale;
+  s.fov_constraints.enabled = true;
+  s.fov_constraints.half_angle = kFovRowsHalfAngleDeg * std::numbers::pi / 180;
+  s.fov_constraints.back_off = kFovRowsBackOffDeg * std::numbers::pi / 180;
   return s;
 }
 
