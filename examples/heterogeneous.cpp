@@ -46,17 +46,6 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
 
-// The camera this example was tuned with, before the chapter-6 examples shared
-// examples_camera() (common/tuning.hpp): distance growth 10, 60° half angle,
-// out-of-view tail kOutOfViewTail. Not yet re-tuned for the shared camera.
-Camera pinhole_camera() {
-  Camera c;
-  c.variance_growth = 10;
-  c.fov_half_angle = kFovHalfAngle;
-  c.out_of_view_tail = kOutOfViewTail;
-  return c;
-}
-
 Camera quad_camera() {
   Camera c = pinhole_camera();
   c.f_xy *= 0.5;
@@ -110,6 +99,9 @@ int main(int argc, char** argv) {
   for (int c = 0; c < 3; ++c) {
     const TeamKind kind = c == 0 ? TeamKind::QuadHex : c == 1 ? TeamKind::Quadrotor : TeamKind::Hexarotor;
     Experiment e = base_experiment(kind, opt);
+    // The level-axis rows would hold the hexarotor's tilted camera level: the
+    // example shows that it tilts its camera without moving, so it plans without them.
+    e.nmpc.fov_constraints.enabled = false;
     e.scenario.duration = duration;
     e.scenario.perception_start = 2.0;
     if (c != 2) {

@@ -28,11 +28,12 @@
 // out-of-view tail (Camera::out_of_view_tail, docs/target_recovery.md), which
 // --tail sets.
 //
-// --fov DEG turns on the hard field-of-view constraint (NmpcSettings::
-// fov_constraints, docs/user-guide.md): every agent keeps the predicted target
-// within DEG of its optical axis and of its level axis at every node
-// (--fov_axis optical or level: only one of them, FovAxis), --fov_back_off DEG
-// tightens the rows by that much. first_loss_s is the first time an agent lost sight
+// The examples plan with hard field-of-view rows (NmpcSettings::fov_constraints,
+// docs/user-guide.md; examples_fov_rows() in common/tuning.hpp): every agent
+// keeps the predicted target within 45° of its optical axis and of its level
+// axis at every node. --fov DEG changes the half angle (0: no rows),
+// --fov_axis optical or level keeps only one of them (FovAxis), and
+// --fov_back_off DEG (default 1) tightens the rows by that much. first_loss_s is the first time an agent lost sight
 // of the target (-1: never), qp_failed and qp_capped count the steps whose QP
 // failed or hit its iteration cap, fov_relaxed_steps the steps whose field-of-
 // view rows were relaxed or took slack, fov_violation_max the largest slack
@@ -79,8 +80,8 @@ int main(int argc, char** argv) {
                                      {"tail", "out-of-view tail of the planning visibility (default 0.5)"},
                                      {"pull", "weight of the lost-target pull [1/m^2] (default: common/tuning.hpp)"},
                                      {"pull_scale", "scale of the lost-target pull [m] (default: common/tuning.hpp)"},
-                                     {"fov", "hard field-of-view constraint: half angle [deg] (default off)"},
-                                     {"fov_back_off", "tightening of the field-of-view rows [deg] (default 0)"},
+                                     {"fov", "hard field-of-view rows: half angle [deg], 0 for none (default 45, common/tuning.hpp)"},
+                                     {"fov_back_off", "tightening of the field-of-view rows [deg] (default 1)"},
                                      {"fov_axis", "optical, level or optical_and_level (default): the axes of the field-of-view rows"}});
   const int agents = static_cast<int>(opt.number("agents", 2));
   if (agents != 1 && agents != 2) {

@@ -41,12 +41,12 @@
 //     the single quadrotor then no longer settled above the target: 0.9 m and
 //     3.4 m off after 20 s with offcentre_depth 20 and 200; a camera that gains
 //     so much from crossing rays rewards an agent that moves to triangulate).
-//     Not met with 300: track_moving --agents 1 loses the target after the
-//     dash at 49 s and does not regain it (visible fraction 0.87; the same
-//     with 150 and 200, with oblique_lateral 500 and with perception weight
-//     1e4; 2.5e3 regains it, after 3.85 s, visible 0.92). With 100 it keeps
-//     the target throughout, but the ratio is then about 7 (steady-state
-//     model, not measured in closed loop).
+//     Without the field-of-view rows below, track_moving --agents 1 lost the
+//     target after the dash at 49 s and did not regain it (visible fraction
+//     0.87; the same with 150 and 200, with oblique_lateral 500 and with
+//     perception weight 1e4; with 200-5000 and the filter noise 0.05-2, one
+//     loss of 1-1.5 s, visible 0.97-0.98). With 100 it kept the target, but
+//     the ratio is then about 7 (steady-state model).
 //   variance_growth 0.02: the variances barely grow with distance, so the best
 //     pair is near orthogonal (growth 10 pulled it in to ray dot 0.47); the
 //     slightest growth makes the symmetric placement the unique optimum (with
@@ -81,6 +81,16 @@
 // the target after the dash and never regained it (seed 1), with 0.2 one
 // quadrotor kept it but one of two did not, with 0.35 two kept it with seed 1
 // but not seed 2; with 0.5 neither team lost it (seeds 1-3 for two, 1-2 for one).
+//
+// Hard field-of-view rows (examples_fov_rows(), NmpcSettings::fov_constraints,
+// off in the library; docs/user-guide.md), θ = 45° with 1° of back-off, on the
+// optical and the level axis, in every chapter-6 example (base_experiment;
+// heterogeneous plans without them, the level rows would hold its hexarotor's
+// tilted camera level). The level row makes the lone quadrotor follow the
+// target's dash instead of tilting its camera towards it and falling behind:
+// track_moving --agents 1 kept the target throughout (visible 0.869 without).
+// They cost the step about 22 % (the rows are condensed like the distance
+// rows); they are relaxed, and reported, when the rate bounds cannot meet them.
 //
 // Lost-target pull w = 3 /m², δ = 1 m (NmpcSettings::lost_target_pull, off in
 // the library; docs/target_recovery.md). It pulls an agent whose level camera
@@ -128,18 +138,24 @@ inline constexpr double kFovRowsHalfAngleDeg = 45;
 inline constexpr double kFovRowsBackOffDeg = 1;
 
 /// NMPC settings of the examples: thesis horizon (T = 1 s, N = 20, period 50 ms),
-/// RTI, trace-of-P perception with perception_weight(agents), the lost-target
-/// pull, and hard field-of-view rows on both axes.
+/// RTI, trace-of-P perception with perception_weight(agents), the lost-target pull.
 inline cotrack::NmpcSettings nmpc_settings(int agents) {
   cotrack::NmpcSettings s;
   s.perception = cotrack::PerceptionObjective::TraceP;
   s.perception_weight = perception_weight(agents);
   s.lost_target_pull.weight = kLostTargetPullWeight;
   s.lost_target_pull.scale = kLostTargetPullScale;
-  s.fov_constraints.enabled = true;
-  s.fov_constraints.half_angle = kFovRowsHalfAngleDeg * std::numbers::pi / 180;
-  s.fov_constraints.back_off = kFovRowsBackOffDeg * std::numbers::pi / 180;
   return s;
+}
+
+/// The chapter-6 examples' hard field-of-view rows (see file comment): both
+/// axes, kFovRowsHalfAngleDeg with kFovRowsBackOffDeg of back-off, every agent.
+inline cotrack::FovConstraintSettings examples_fov_rows() {
+  cotrack::FovConstraintSettings f;
+  f.enabled = true;
+  f.half_angle = kFovRowsHalfAngleDeg * std::numbers::pi / 180;
+  f.back_off = kFovRowsBackOffDeg * std::numbers::pi / 180;
+  return f;
 }
 
 /// Table 6.1 weights with the z position weight raised to kHeightWeight and
@@ -171,6 +187,19 @@ inline cotrack::Camera examples_camera() {
   return c;
 }
 
+/// The distance-law camera: the default variances growing with distance as
+/// s(d) = (1 + k d²)/(1 + k), 60° half angle, out-of-view tail kOutOfViewTail;
+/// k = 10 is ≈ d², a pinhole camera's law. The chapter-6 examples use
+/// examples_camera(); the campaign, heterogeneous and the recovery and
+/// field-of-view tests were tuned with this one.
+inline cotrack::Camera pinhole_camera(double growth = 10) {
+  cotrack::Camera c;
+  c.variance_growth = growth;
+  c.fov_half_angle = kFovHalfAngle;
+  c.out_of_view_tail = kOutOfViewTail;
+  return c;
+}
+
 /// An experiment with the examples' settings: team, plant and seed from the
 /// options, NMPC settings, target noise, a static target at the origin.
 inline Experiment base_experiment(TeamKind team, const Options& opt) {
@@ -178,6 +207,7 @@ inline Experiment base_experiment(TeamKind team, const Options& opt) {
   e.team = team;
   e.plant = opt.plant;
   e.nmpc = nmpc_settings(team_size(team));
+  e.nmpc.fov_constraints = examples_fov_rows();
   e.nmpc_target_noise = kTargetNoise;
   e.filter_noise = kTargetNoise;
   e.scenario.seed = opt.seed;
