@@ -99,6 +99,9 @@ int main(int argc, char** argv) {
   for (int c = 0; c < 3; ++c) {
     const TeamKind kind = c == 0 ? TeamKind::QuadHex : c == 1 ? TeamKind::Quadrotor : TeamKind::Hexarotor;
     Experiment e = base_experiment(kind, opt);
+    // The level-axis rows would hold the hexarotor's tilted camera level: the
+    // example shows that it tilts its camera without moving, so it plans without them.
+    e.nmpc.fov_constraints.enabled = false;
     e.scenario.duration = duration;
     e.scenario.perception_start = 2.0;
     if (c != 2) {

@@ -28,11 +28,12 @@
 // out-of-view tail (Camera::out_of_view_tail, docs/target_recovery.md), which
 // --tail sets.
 //
-// --fov DEG turns on the hard field-of-view constraint (NmpcSettings::
-// fov_constraints, docs/user-guide.md): every agent keeps the predicted target
-// within DEG of its optical axis and of its level axis at every node
-// (--fov_axis optical or level: only one of them, FovAxis), --fov_back_off DEG
-// tightens the rows by that much. first_loss_s is the first time an agent lost sight
+// The examples plan with hard field-of-view rows (NmpcSettings::fov_constraints,
+// docs/user-guide.md; examples_fov_rows() in common/tuning.hpp): every agent
+// keeps the predicted target within 45° of its optical axis and of its level
+// axis at every node. --fov DEG changes the half angle (0: no rows),
+// --fov_axis optical or level keeps only one of them (FovAxis), and
+// --fov_back_off DEG (default 1) tightens the rows by that much. first_loss_s is the first time an agent lost sight
 // of the target (-1: never), qp_failed and qp_capped count the steps whose QP
 // failed or hit its iteration cap, fov_relaxed_steps the steps whose field-of-
 // view rows were relaxed or took slack, fov_violation_max the largest slack
@@ -79,8 +80,8 @@ int main(int argc, char** argv) {
                                      {"tail", "out-of-view tail of the planning visibility (default 0.5)"},
                                      {"pull", "weight of the lost-target pull [1/m^2] (default: common/tuning.hpp)"},
                                      {"pull_scale", "scale of the lost-target pull [m] (default: common/tuning.hpp)"},
-                                     {"fov", "hard field-of-view constraint: half angle [deg] (default off)"},
-                                     {"fov_back_off", "tightening of the field-of-view rows [deg] (default 0)"},
+                                     {"fov", "hard field-of-view rows: half angle [deg], 0 for none (default 45, common/tuning.hpp)"},
+                                     {"fov_back_off", "tightening of the field-of-view rows [deg] (default 1)"},
                                      {"fov_axis", "optical, level or optical_and_level (default): the axes of the field-of-view rows"}});
   const int agents = static_cast<int>(opt.number("agents", 2));
   if (agents != 1 && agents != 2) {
@@ -99,9 +100,9 @@ int main(int argc, char** argv) {
   e.nmpc.lost_target_pull.weight = opt.number("pull", e.nmpc.lost_target_pull.weight);
   e.nmpc.lost_target_pull.scale = opt.number("pull_scale", e.nmpc.lost_target_pull.scale);
   constexpr double deg = std::numbers::pi / 180;
-  e.nmpc.fov_constraints.enabled = opt.number("fov", 0) > 0;
-  e.nmpc.fov_constraints.half_angle = opt.number("fov", 45) * deg;
-  e.nmpc.fov_constraints.back_off = opt.number("fov_back_off", 0) * deg;
+  e.nmpc.fov_constraints.enabled = opt.number("fov", kFovRowsHalfAngleDeg) > 0;
+  e.nmpc.fov_constraints.half_angle = opt.number("fov", kFovRowsHalfAngleDeg) * deg;
+  e.nmpc.fov_constraints.back_off = opt.number("fov_back_off", kFovRowsBackOffDeg) * deg;
   if (const auto axis = opt.extra.find("fov_axis"); axis != opt.extra.end()) {
     if (axis->second == "optical") e.nmpc.fov_constraints.axis = FovAxis::optical;
     else if (axis->second == "level") e.nmpc.fov_constraints.axis = FovAxis::level;
@@ -128,7 +129,7 @@ int main(int argc, char** argv) {
   const std::vector<Vec3<double>> starts = {{0.8, 0.3, kHeight}, {-0.5, -0.9, kHeight}};
   for (int i = 0; i < agents; ++i) {
     e.scenario.agents.push_back(free_agent(starts[static_cast<std::size_t>(i)]));
-    e.cameras.push_back(pinhole_camera());
+    e.cameras.push_back(examples_camera());
     e.cameras.back().out_of_view_tail = opt.number("tail", e.cameras.back().out_of_view_tail);
   }
 
@@ -153,7 +154,7 @@ int main(int argc, char** argv) {
   double err2 = 0, max_force = 0, max_rate = 0;
   int samples = 0, visible = 0, steps = 0, qp_failed = 0, qp_capped = 0, fov_relaxed = 0;
   double fov_violation_max = 0, fov_angle_max = 0, fov_exceeded_at = -1, tilt_max = 0;
-  const double fov_limit = opt.number("fov", 0) * deg;
+  const double fov_limit = opt.number("fov", kFovRowsHalfAngleDeg) * deg;
   std::vector<double> step_us;
   SightLosses losses(agents, perception_start);
   const char* plant = run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
