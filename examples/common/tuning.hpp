@@ -170,7 +170,7 @@ inline cotrack::ReferenceWeights reference_weights() {
 /// Depth-to-lateral variance ratio f_z / f_xy of the examples' camera (see file comment).
 inline constexpr double kDepthToLateral = 300;
 
-/// The camera of every example (see file comment): lateral variance 2.75e-5 m²
+/// The camera of every chapter-6 example (see file comment): lateral variance 2.75e-5 m²
 /// and depth variance 8.25e-3 m² at 1 m, growing slowly with distance, the
 /// depth worse off the image centre, both worse for a tag seen obliquely; 60°
 /// half angle, out-of-view tail kOutOfViewTail.
