@@ -44,8 +44,8 @@
 //     Without the field-of-view rows below, track_moving --agents 1 lost the
 //     target after the dash at 49 s and did not regain it (visible fraction
 //     0.87; the same with 150 and 200, with oblique_lateral 500 and with
-//     perception weight 1e4; with 200-5000 and the filter noise 0.05-2, one
-//     loss of 1-1.5 s, visible 0.97-0.98). With 100 it kept the target, but
+//     perception weight 1e4; with 500-2500 and the filter noise 0.05-2, one
+//     loss of 1.05-1.65 s, visible 0.971-0.980). With 100 it kept the target, but
 //     the ratio is then about 7 (steady-state model).
 //   variance_growth 0.02: the variances barely grow with distance, so the best
 //     pair is near orthogonal (growth 10 pulled it in to ray dot 0.47); the
