@@ -275,6 +275,29 @@ int main() {
     CHECK_NEAR(quad.accelerations<double>(x)(2), 0.0, 1e-13);
   }
 
+  // Acceleration offsets (offset-free MPC) add to v̇ (world) and ω̇ (body) at
+  // every state, and leave the Jacobians as they are.
+  {
+    MultirotorParams<4> p = quad.params;
+    p.acceleration_offset = Vec3<double>(0.3, -0.2, 0.5);
+    p.angular_acceleration_offset = Vec3<double>(-1.0, 0.4, 2.0);
+    const Multirotor<4> offset(p);
+    CHECK(offset.status() == MultirotorStatus::ok);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> d(-1.0, 1.0);
+    for (int trial = 0; trial < 5; ++trial) {
+      const Vec<double, 17> x = random_state<4>(rng);
+      const Vec<double, 6> difference = offset.accelerations<double>(x) - quad.accelerations<double>(x);
+      CHECK((difference.head<3>() - p.acceleration_offset).norm() < 1e-12);
+      CHECK((difference.tail<3>() - p.angular_acceleration_offset).norm() < 1e-12);
+      const Vec<double, 4> u(d(rng), d(rng), d(rng), d(rng));
+      const auto lin = offset.linearize(x, u), lin0 = quad.linearize(x, u);
+      CHECK((lin.f - offset.dynamics<double>(x, u)).norm() < 1e-12);
+      CHECK((lin.A - lin0.A).norm() == 0.0);
+    }
+    check_jacobians(offset, 11);
+  }
+
   // Validation of bad parameters.
   {
     const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -301,6 +324,9 @@ int main() {
     p = quad.params;
     p.gravity = -1;
     CHECK(validate(p) == MultirotorStatus::invalid_gravity);
+    p = quad.params;
+    p.angular_acceleration_offset(1) = nan;
+    CHECK(validate(p) == MultirotorStatus::non_finite_offset);
     CHECK(std::string(to_string(MultirotorStatus::invalid_inertia)).find("inertia") != std::string::npos);
     // A geometry that cannot hover level reports it instead of pretending.
     p = quad.params;

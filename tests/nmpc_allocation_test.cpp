@@ -6,10 +6,11 @@
 // (optical and level axes). The eight-quadrotor team has more than 128 active
 // coupling rows per group of nodes, the size at which condensing used to fall
 // back to Eigen's (allocating) rank update. The first
-// step (which builds the plan), warm steps, and the rejected-input paths are
-// all counted.
+// step (which builds the plan), warm steps with offset-free MPC's disturbance
+// observer and set_disturbance, and the rejected-input paths are all counted.
 #include "alloc_counter.hpp"
 
+#include <cotrack/estimate/disturbance_observer.hpp>
 #include <cotrack/model/presets.hpp>
 
 #include <cmath>
@@ -63,12 +64,18 @@ void control_step_allocates_nothing() {
   typename Nmpc::State x = nmpc.team().hover_state(positions);
   const Mat3<double> P0 = Mat3<double>::Identity() * 1e-2;
 
+  DisturbanceObserver<TeamT> observer(nmpc.team());
+  typename Nmpc::State x_prev = x;
+  typename Nmpc::Input u_prev = Nmpc::Input::Zero();
   long allocations = 0;
-  int planned = 0;
+  int planned = 0, observed = 0;
   const auto counted_step = [&](const typename Nmpc::State& state, const Mat3<double>& P) {
     cotrack_test::AllocationCounter count;
+    if (observer.update(x_prev, u_prev, state, nmpc.interval()) && observer.apply_to(nmpc)) ++observed;
     const NmpcResult r = nmpc.step(state, P);
     allocations += count.allocations();
+    x_prev = state;
+    u_prev = nmpc.rate_command();
     return r;
   };
   // The first step (forward simulation, first linearisation) and warm steps
@@ -92,6 +99,8 @@ void control_step_allocates_nothing() {
   // field-of-view rows (one per agent, node and axis, after the force and
   // distance rows) built too.
   CHECK(planned == 6);
+  CHECK(observed == 6);  // the two rejected states were refused by the observer too
+  CHECK(observer.linear(0).norm() > 0);
   constexpr int N = 20, force_rows = N * TeamT::nu, distance_rows = N * (K * (K - 1) / 2 + 2 * K);
   const Eigen::MatrixXd& A = nmpc.qp_constraints();
   CHECK(A.rows() == force_rows + distance_rows + N * 2 * K);

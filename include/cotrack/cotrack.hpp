@@ -3,6 +3,7 @@
 // integrate/cvode.hpp needs SUNDIALS and the cotrack::sundials target; include it
 // yourself. Include the individual headers instead to keep compile times short.
 
+#include "cotrack/estimate/disturbance_observer.hpp"
 #include "cotrack/estimate/intermittent_kf.hpp"
 #include "cotrack/estimate/kalman_bucy.hpp"
 #include "cotrack/integrate/rk4.hpp"

@@ -42,6 +42,11 @@ struct MultirotorParams {
   Vec<double, NR> rate_min{Vec<double, NR>::Zero()};   ///< lower bounds on u = dγ/dt [N/s] (eq. 4.61)
   Vec<double, NR> rate_max{Vec<double, NR>::Zero()};   ///< upper bounds on u [N/s]
   double gravity = kGravity;                         ///< g [m/s²], acting along -z of the world
+  /// Constant accelerations that the model adds to its own, standing for what it
+  /// leaves out (wind, a mass, thrust or inertia error): offset-free MPC sets them
+  /// from a DisturbanceObserver's estimate (TrackingNmpc::set_disturbance). Zero by default.
+  Vec3<double> acceleration_offset{Vec3<double>::Zero()};          ///< added to v̇, world frame [m/s²]
+  Vec3<double> angular_acceleration_offset{Vec3<double>::Zero()};  ///< added to ω̇, body frame [rad/s²]
 };
 
 /// What is wrong with a MultirotorParams, if anything.
@@ -52,7 +57,8 @@ enum class MultirotorStatus {
   invalid_gravity,
   non_finite_allocation,
   invalid_force_bounds,
-  invalid_rate_bounds
+  invalid_rate_bounds,
+  non_finite_offset
 };
 
 /// Human-readable name of a MultirotorStatus.
@@ -65,6 +71,7 @@ inline const char* to_string(MultirotorStatus s) {
     case MultirotorStatus::non_finite_allocation: return "allocation matrices contain non-finite entries";
     case MultirotorStatus::invalid_force_bounds: return "rotor force bounds must be finite with gamma_min <= gamma_max";
     case MultirotorStatus::invalid_rate_bounds: return "rotor rate bounds must be finite with rate_min <= 0 <= rate_max";
+    case MultirotorStatus::non_finite_offset: return "acceleration offsets must be finite";
   }
   return "unknown";
 }
@@ -87,6 +94,8 @@ MultirotorStatus validate(const MultirotorParams<NR>& p) {
   if (!p.rate_min.allFinite() || !p.rate_max.allFinite() || (p.rate_min.array() > 0).any() ||
       (p.rate_max.array() < 0).any())
     return MultirotorStatus::invalid_rate_bounds;
+  if (!p.acceleration_offset.allFinite() || !p.angular_acceleration_offset.allFinite())
+    return MultirotorStatus::non_finite_offset;
   return MultirotorStatus::ok;
 }
 
@@ -140,10 +149,12 @@ class Multirotor {
     const Mat3<double>& J = params.inertia;
     const Mat3<double> J_inv = J.inverse();
     Vec<S, 6> a;
-    a.template head<3>() = quat_rotate<S>(q, force) * S(1.0 / params.mass);
+    a.template head<3>() =
+        quat_rotate<S>(q, force) * S(1.0 / params.mass) + params.acceleration_offset.template cast<S>();
     a(2) -= S(params.gravity);
     const Vec3<S> Jw = J * w;
-    a.template tail<3>() = J_inv * Vec3<S>(torque - cross<S>(w, Jw));
+    a.template tail<3>() =
+        J_inv * Vec3<S>(torque - cross<S>(w, Jw)) + params.angular_acceleration_offset.template cast<S>();
     return a;
   }
 
@@ -274,9 +285,10 @@ class Multirotor {
 
     b.f.template segment<3>(ip) = x.template segment<3>(iv);
     b.f.template segment<4>(iq) = quat_derivative<double>(Vec4<double>(qw, qx, qy, qz), w);
-    b.f.template segment<3>(iv) = (R * F) * inv_m;
+    b.f.template segment<3>(iv) = (R * F) * inv_m + params.acceleration_offset;
     b.f(iv + 2) -= params.gravity;
-    b.f.template segment<3>(iw) = J_inv * (params.allocation.G_t * gamma - cross<double>(w, Jw));
+    b.f.template segment<3>(iw) =
+        J_inv * (params.allocation.G_t * gamma - cross<double>(w, Jw)) + params.angular_acceleration_offset;
     b.f.template segment<NR>(ig) = u;
 
     // q̇ = ½ q ⊗ [0; ω] = ½ R([0; ω]) q = ½ L(q) [0; ω].

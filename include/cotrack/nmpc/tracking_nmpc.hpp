@@ -102,6 +102,28 @@ class TrackingNmpc {
     return true;
   }
 
+  /// Constant accelerations that agent `agent`'s model adds to its own
+  /// (MultirotorParams::acceleration_offset, angular_acceleration_offset):
+  /// `linear` in the world frame [m/s²], `angular` in the body frame [rad/s²].
+  /// Offset-free MPC sets them every step from a DisturbanceObserver, so that
+  /// the plan allows for wind and model errors instead of settling off its
+  /// reference. False, and nothing changed, if not finite or if the agent's
+  /// model has no such parameters.
+  bool set_disturbance(int agent, const Vec3<double>& linear,
+                       const Vec3<double>& angular = Vec3<double>::Zero()) noexcept {
+    if (agent < 0 || agent >= K || !linear.allFinite() || !angular.allFinite()) return false;
+    bool set = false;
+    problem_.with_agent_model(agent, [&](auto& model) {
+      if constexpr (requires { model.params.acceleration_offset, model.params.angular_acceleration_offset; }) {
+        model.params.acceleration_offset = linear;
+        model.params.angular_acceleration_offset = angular;
+        set = true;
+      }
+    });
+    if (set) rti_.invalidate();  // the linearisation depends on the model
+    return set;
+  }
+
   /// Target positions predicted at the N+1 nodes (world frame [m]), e.g. from
   /// IntermittentKF::extrapolate. Rejected (InvalidTarget) if not finite; the
   /// stored prediction is then stale, and every step falls back (InvalidTarget,

@@ -114,6 +114,14 @@ class TrackingProblem {
       if (I == index) f(std::get<I>(ws_->agents));
     });
   }
+  /// Calls f(agent model) for agent `index` (0..K-1), writable: its parameters
+  /// enter the next linearisation.
+  template <class F>
+  void with_agent_model(int index, F&& f) {
+    TeamT::for_each_agent([&](auto I) {
+      if (I == index) f(team_.template agent<I>());
+    });
+  }
   /// Perception objective and weight (a weight < 0 or non-finite is ignored).
   void set_perception(PerceptionObjective objective, double weight) {
     settings_.perception = objective;
