@@ -53,6 +53,7 @@ struct CampaignOptions {
   double distance_tolerance = 0;  ///< --check fails on distance violations deeper than this [m]
   double back_off = MissionSpec{}.distance_back_off;  ///< --back-off M (MissionSpec::distance_back_off)
   double closing_back_off = MissionSpec{}.distance_closing_back_off;  ///< --closing-back-off K
+  double observer_time_constant = MissionSpec{}.observer_time_constant;  ///< --observer S
   unsigned nominal = 0;  ///< --nominal GROUPS (NominalGroup bits, make_nominal)
   TestFault fault = TestFault::None;
 };
@@ -61,7 +62,7 @@ struct CampaignOptions {
   std::printf("Randomised closed-loop mission campaign (issue 20, docs/campaign.md)\n\n"
               "usage: %s [--missions M] [--first I] [--out DIR] [--seed S] [--short] [--check] [--threads T]\n"
               "          [--duration SECONDS] [--distance-tolerance M] [--back-off M] [--closing-back-off K]\n"
-              "          [--nominal GROUPS] [--dump-qp DIR] [--fault KIND]\n"
+              "          [--observer S] [--nominal GROUPS] [--dump-qp DIR] [--fault KIND]\n"
               "  --missions M   number of missions (default 100)\n"
               "  --first I      fly missions I .. I+M-1 of the seed (default 0)\n"
               "  --out DIR      output folder (default out/campaign)\n"
@@ -75,6 +76,8 @@ struct CampaignOptions {
               "  --back-off M   the NMPC's distance rows plan M beyond d_min and the obstacle margin\n"
               "                 (default 0.1 m; violations are counted against d_min)\n"
               "  --closing-back-off K  and K v^2 more for two closing at v [s^2/m] (default 0.04)\n"
+              "  --observer S   offset-free MPC: estimate each agent's wind and model error with this\n"
+              "                 time constant [s] and plan with it (default 1; 0: off)\n"
               "  --nominal G,..  fly the same missions with these drawn groups reset to nominal:\n"
               "                 scales (mass, inertia, rotor coefficients), lag, wind, sensors, injections\n"
               "  --dump-qp DIR  write the QPs of each mission's first capped or failed steps to DIR\n"
@@ -105,6 +108,7 @@ CampaignOptions parse(int argc, char** argv) {
     else if (a == "--distance-tolerance") o.distance_tolerance = std::strtod(value().c_str(), nullptr);
     else if (a == "--back-off") o.back_off = std::strtod(value().c_str(), nullptr);
     else if (a == "--closing-back-off") o.closing_back_off = std::strtod(value().c_str(), nullptr);
+    else if (a == "--observer") o.observer_time_constant = std::strtod(value().c_str(), nullptr);
     else if (a == "--nominal") {
       const std::string list = value() + ",";
       for (std::size_t start = 0, comma; (comma = list.find(',', start)) != std::string::npos; start = comma + 1) {
@@ -136,7 +140,8 @@ CampaignOptions parse(int argc, char** argv) {
   if (o.threads <= 0) o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (o.missions < 1 || o.first < 0 || !std::isfinite(o.duration) || !(o.distance_tolerance >= 0) ||
       !(o.back_off >= 0) || !std::isfinite(o.back_off) || !(o.closing_back_off >= 0) ||
-      !std::isfinite(o.closing_back_off))
+      !std::isfinite(o.closing_back_off) || !(o.observer_time_constant >= 0) ||
+      !std::isfinite(o.observer_time_constant))
     usage(argv[0], 2);
   return o;
 }
@@ -310,6 +315,7 @@ int main(int argc, char** argv) {
         spec.dump_qp_dir = opt.dump_qp;
         spec.distance_back_off = opt.back_off;
         spec.distance_closing_back_off = opt.closing_back_off;
+        spec.observer_time_constant = opt.observer_time_constant;
         make_nominal(spec, opt.nominal);
         if (opt.fault != TestFault::None && i % 3 == 0) {
           spec.fault = opt.fault;

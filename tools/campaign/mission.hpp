@@ -100,6 +100,10 @@ struct MissionSpec {
   /// 22 cm inside with the back-off alone (33 of 10,000 missions; none of them
   /// with 0.04, 4 with 0.02; docs/campaign.md).
   double distance_closing_back_off = 0.04;
+  /// Offset-free MPC: a DisturbanceObserver with this time constant [s] estimates
+  /// each agent's wind and model error, and the NMPC plans with it
+  /// (TrackingNmpc::set_disturbance). 0: no observer.
+  double observer_time_constant = 1.0;
   std::vector<std::pair<int, Injection>> injections;  ///< (control step, bad input)
   /// Test only (campaign --fault): corrupts what the checks see, to show they catch it.
   TestFault fault = TestFault::None;

@@ -33,6 +33,7 @@
 #include <string>
 #include <vector>
 
+#include <cotrack/estimate/disturbance_observer.hpp>
 #include <cotrack/estimate/intermittent_kf.hpp>
 #include <cotrack/model/presets.hpp>
 #include <cotrack/model/target.hpp>
@@ -156,6 +157,13 @@ MissionResult fly(TeamT team, const MissionSpec& spec) {
   bool seen_once = false, lost = false, perception_on = false;
   double lost_at = 0;
   std::size_t next_injection = 0;
+  // Offset-free MPC (MissionSpec::observer_time_constant): fed the state and
+  // rates of the previous step and the state of this one.
+  const bool observe = spec.observer_time_constant > 0;
+  DisturbanceObserver<TeamT> observer(
+      nmpc.team(), DisturbanceObserverSettings{.time_constant = observe ? spec.observer_time_constant : 1.0});
+  State x_meas_prev = State::Constant(std::numeric_limits<double>::quiet_NaN());
+  Input u_prev = Input::Zero();
   int dumped_capped = 0, dumped_failed = 0;  // QPs written to spec.dump_qp_dir
 
   auto fuse_due = [&](double t) {
@@ -260,8 +268,9 @@ MissionResult fly(TeamT team, const MissionSpec& spec) {
     }
     nmpc.set_target_prediction(prediction);
 
-    // 4. The control step and its command.
+    // 4. The control step and its command (a rejected state updates no estimate).
     const double cpu0 = thread_cpu_us();
+    if (observe && observer.update(x_meas_prev, u_prev, x_meas, tau)) observer.apply_to(nmpc);
     const NmpcResult r = nmpc.step(x_meas, P0);
     step_us.push_back(static_cast<float>(thread_cpu_us() - cpu0));
     ++res.statuses[static_cast<std::size_t>(std::clamp(static_cast<int>(r.status), 0, kStatusKinds - 1))];
@@ -290,6 +299,8 @@ MissionResult fly(TeamT team, const MissionSpec& spec) {
     }
     Input u_cmd = nmpc.rate_command();
     Input f_cmd = nmpc.force_command();
+    x_meas_prev = x_meas;
+    u_prev = u_cmd;
     if (spec.fault == TestFault::NonfiniteCommand) u_cmd(0) = std::numeric_limits<double>::quiet_NaN();
     if (spec.fault == TestFault::BoundViolation) f_cmd(0) = nmpc.team().template agent<0>().params.gamma_max(0) + 1.0;
     const bool finite = u_cmd.allFinite() && f_cmd.allFinite();
