@@ -123,6 +123,7 @@ class DisturbanceObserver {
     angular_.fill(Vec3<double>::Zero());
   }
 
+  /// Settings in force.
   const DisturbanceObserverSettings& settings() const { return settings_; }
 
  private:
