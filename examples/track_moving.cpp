@@ -100,13 +100,16 @@ int main(int argc, char** argv) {
   e.nmpc.lost_target_pull.weight = opt.number("pull", e.nmpc.lost_target_pull.weight);
   e.nmpc.lost_target_pull.scale = opt.number("pull_scale", e.nmpc.lost_target_pull.scale);
   constexpr double deg = std::numbers::pi / 180;
-  e.nmpc.fov_constraints.enabled = opt.number("fov", kFovRowsHalfAngleDeg) > 0;
-  e.nmpc.fov_constraints.half_angle = opt.number("fov", kFovRowsHalfAngleDeg) * deg;
-  e.nmpc.fov_constraints.back_off = opt.number("fov_back_off", kFovRowsBackOffDeg) * deg;
+  // base_experiment's rows (examples_fov_rows), changed only where asked.
+  FovConstraintSettings& fov = e.nmpc.fov_constraints;
+  const double fov_limit = opt.number("fov", fov.half_angle / deg) * deg;
+  fov.enabled = fov_limit > 0;
+  fov.half_angle = fov_limit;
+  fov.back_off = opt.number("fov_back_off", fov.back_off / deg) * deg;
   if (const auto axis = opt.extra.find("fov_axis"); axis != opt.extra.end()) {
-    if (axis->second == "optical") e.nmpc.fov_constraints.axis = FovAxis::optical;
-    else if (axis->second == "level") e.nmpc.fov_constraints.axis = FovAxis::level;
-    else if (axis->second == "optical_and_level") e.nmpc.fov_constraints.axis = FovAxis::optical_and_level;
+    if (axis->second == "optical") fov.axis = FovAxis::optical;
+    else if (axis->second == "level") fov.axis = FovAxis::level;
+    else if (axis->second == "optical_and_level") fov.axis = FovAxis::optical_and_level;
     else {
       std::fprintf(stderr, "--fov_axis must be optical, level or optical_and_level\n");
       return 2;
@@ -154,7 +157,6 @@ int main(int argc, char** argv) {
   double err2 = 0, max_force = 0, max_rate = 0;
   int samples = 0, visible = 0, steps = 0, qp_failed = 0, qp_capped = 0, fov_relaxed = 0;
   double fov_violation_max = 0, fov_angle_max = 0, fov_exceeded_at = -1, tilt_max = 0;
-  const double fov_limit = opt.number("fov", kFovRowsHalfAngleDeg) * deg;
   std::vector<double> step_us;
   SightLosses losses(agents, perception_start);
   const char* plant = run<TeamKind::Quadrotor, TeamKind::TwoQuadrotors>(e, [&](const sim::StepRecord& r) {
